@@ -16,7 +16,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 PYTEST := $(PY) -m pytest
 
-.PHONY: setup test test-core test-ros lint demo bench soak clean
+.PHONY: setup test test-core test-ros test-repeat lint demo bench soak clean
 
 setup: $(VENV)/.kin_ros-setup
 
@@ -34,6 +34,15 @@ test-core: setup
 
 test-ros: setup
 	$(PYTEST) test/ros
+
+# Flake hunting: the ROS tests N times in a row, LOAD of the runs (every N/LOAD-th) beside a
+# CPU burner that keeps every core busy (started and always ended by test/tools/repeat.py).
+# TESTS picks another selection, e.g. make test-repeat N=20 LOAD=0 TESTS=test/ros/test_tf_static.py
+N ?= 10
+LOAD ?= 2
+TESTS ?= test/ros
+test-repeat: setup
+	$(PY) test/tools/repeat.py --runs $(N) --load $(LOAD) $(TESTS)
 
 lint: setup
 	$(VENV_ABS)/bin/ruff check .
