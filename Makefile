@@ -20,11 +20,14 @@ PYTEST := $(PY) -m pytest
 
 setup: $(VENV)/.kin_ros-setup
 
-$(VENV)/.kin_ros-setup: requirements.txt setup.py setup.cfg package.xml
+$(VENV)/.kin_ros-setup: requirements.txt setup.py setup.cfg package.xml interfaces/build.sh \
+		$(wildcard interfaces/tf2_msgs/* interfaces/tf2_msgs/*/*)
 	@test -n "$(PYTHON)" || { echo 'make setup: Python 3.12 not found (ROS 2 Jazzy wheels need it); set PYTHON=/path/to/python3.12' >&2; exit 1; }
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt 2>&1 | grep -v 'is ignored: it is neither' || true
 	@$(PY) -c 'import rclpy, mcap, numpy' || { echo 'make setup: requirements did not install' >&2; exit 1; }
+	@# tf2_msgs is not on PyPI: build interfaces/tf2_msgs into the venv unless it imports already.
+	@bash interfaces/build.sh $(VENV_ABS)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --config-settings editable_mode=compat -e .
 	@touch $@
 

@@ -22,7 +22,7 @@ os.environ['PYTHONUNBUFFERED'] = '1'
 if os.environ.get('KIN_ROS_BLOCK_RCLPY') == '1':
     # The pure core must import without ROS: make every ROS import fail loudly.
     for _name in ('rclpy', 'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'std_msgs',
-                  'rosgraph_msgs', 'builtin_interfaces', 'std_srvs'):
+                  'rosgraph_msgs', 'builtin_interfaces', 'std_srvs', 'tf2_msgs'):
         sys.modules[_name] = None  # type: ignore[assignment]
 
 
