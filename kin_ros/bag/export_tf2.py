@@ -26,8 +26,10 @@ from kin_ros.bag.qos_yaml import INFINITE, parse_qos_profiles
 from kin_ros.bag.reader import iter_records
 from kin_ros.bag.schema import schema_for
 from kin_ros.bag.writer import BagWriter
-from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC
 
+#: kin_ros's transform topics before it moved to /tf and /tf_static (one TransformStamped each).
+LEGACY_TF_TOPIC = '/kin/tf'
+LEGACY_TF_STATIC_TOPIC = '/kin/tf_static'
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
 TRANSFORM_STAMPED = 'geometry_msgs/msg/TransformStamped'
 CDR_LE_HEADER = b'\x00\x01\x00\x00'
@@ -95,7 +97,7 @@ class ExportReport:
 
 
 def export_tf2(src: str | os.PathLike, dst: str | os.PathLike, *,
-               tf_topic: str = TF_TOPIC, tf_static_topic: str = TF_STATIC_TOPIC,
+               tf_topic: str = LEGACY_TF_TOPIC, tf_static_topic: str = LEGACY_TF_STATIC_TOPIC,
                keep_source_topics: bool = False, compression: str = 'zstd') -> ExportReport:
     """Write ``src`` to ``dst`` with our transform topics as ``/tf`` and ``/tf_static``."""
     from geometry_msgs.msg import TransformStamped

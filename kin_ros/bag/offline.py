@@ -1,8 +1,9 @@
 """Offline analysis of a recording: a transform buffer after the fact, odometry as arrays.
 
 ``buffer_from_bag(path)`` fills a ``TransformBuffer`` with every transform recorded on
-``/kin/tf`` and ``/kin/tf_static`` (one ``geometry_msgs/TransformStamped`` per message) and on
-``/tf`` and ``/tf_static`` (``tf2_msgs/TFMessage``), keeping the whole recording, so that
+``/tf`` and ``/tf_static`` (``tf2_msgs/TFMessage``) and, in recordings made before kin_ros moved
+there, on ``/kin/tf`` and ``/kin/tf_static`` (one ``geometry_msgs/TransformStamped`` per
+message), keeping the whole recording, so that
 ``lookup_transform(target, source, time_ns)`` answers for any time in it.
 
 ``trajectory(path, topic)`` returns a ``nav_msgs/Odometry`` topic as numpy arrays: header stamp
@@ -21,12 +22,15 @@ import numpy as np
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.reader import read_messages, summary
 from kin_ros.ros.conversions import from_transform_stamped
-from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC
 from kin_ros.tree import TransformBuffer
 
 TF2_TOPIC = '/tf'
 TF2_STATIC_TOPIC = '/tf_static'
-TRANSFORM_TOPICS = (TF_TOPIC, TF_STATIC_TOPIC, TF2_TOPIC, TF2_STATIC_TOPIC)
+#: Where kin_ros published transforms before it moved to /tf (one TransformStamped each);
+#: recordings made then still read.
+LEGACY_TF_TOPIC = '/kin/tf'
+LEGACY_TF_STATIC_TOPIC = '/kin/tf_static'
+TRANSFORM_TOPICS = (TF2_TOPIC, TF2_STATIC_TOPIC, LEGACY_TF_TOPIC, LEGACY_TF_STATIC_TOPIC)
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 
 
@@ -73,7 +77,7 @@ def buffer_from_bag(path: str | os.PathLike, topics: Iterable[str] | None = None
                     cache_time_ns: int | None = None) -> TransformBuffer:
     """Return a ``TransformBuffer`` holding every transform of the recording.
 
-    ``topics`` defaults to ``/kin/tf``, ``/kin/tf_static``, ``/tf``, ``/tf_static``; topics whose
+    ``topics`` defaults to ``/tf``, ``/tf_static``, ``/kin/tf``, ``/kin/tf_static``; topics whose
     name ends in ``tf_static`` are static. The cache spans the recording (``cache_time_ns``
     overrides it).
     """

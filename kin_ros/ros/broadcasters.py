@@ -1,7 +1,16 @@
-"""Transform broadcasters: publish ``geometry_msgs/TransformStamped`` on ``/kin/tf(_static)``.
+"""Transform broadcasters: ``tf2_msgs/msg/TFMessage`` on ``/tf`` and ``/tf_static``.
 
-Drop-in for ``tf2_ros.TransformBroadcaster`` / ``StaticTransformBroadcaster`` (``sendTransform``
-aliases), except that each transform is one message on the kin_ros topics (see ``qos``).
+Drop-ins for ``tf2_ros.TransformBroadcaster`` and ``StaticTransformBroadcaster`` (Jazzy's
+constructors ``(node, qos=None)``, ``sendTransform`` alias), with tf2_ros's QoS (see ``qos``):
+
+- ``TransformBroadcaster.send_transform(list)`` publishes the list as ONE ``TFMessage``;
+- ``StaticTransformBroadcaster`` keeps every static transform it was given and publishes them
+  all together in one message each time, on a transient-local topic of depth 1, so a late
+  subscriber receives the whole set in that one latched message.
+
+One difference on purpose: re-sending a static transform for a child the broadcaster already
+holds replaces it (tf2_ros Jazzy keeps the first one and ignores the update, geometry2
+#704/#705; later distributions replace it too).
 """
 
 from __future__ import annotations
@@ -12,8 +21,15 @@ from typing import Iterable
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from tf2_msgs.msg import TFMessage
 
-from kin_ros.ros.qos import TF_STATIC_DEPTH, TF_STATIC_TOPIC, TF_TOPIC, tf_qos, tf_static_qos
+from kin_ros.ros.qos import (
+    TF_STATIC_BROADCASTER_DEPTH,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+    tf_qos,
+    tf_static_qos,
+)
 
 __all__ = ['TransformBroadcaster', 'StaticTransformBroadcaster']
 
@@ -28,92 +44,75 @@ def _as_list(transform: TransformStamped | Iterable[TransformStamped]) -> list[T
 
 
 class TransformBroadcaster:
-    """Publish dynamic transforms on ``topic`` (default ``/kin/tf``; reliable, volatile)."""
+    """Publish dynamic transforms on ``/tf`` (reliable, volatile, keep last 100)."""
 
-    def __init__(self, node: Node, topic: str = TF_TOPIC,
-                 qos: QoSProfile | int | None = None):
-        """Create the publisher on ``node``; ``qos`` is a profile or a keep-last depth."""
+    def __init__(self, node: Node, qos: QoSProfile | int | None = None):
+        """Create the ``/tf`` publisher on ``node``; ``qos`` is a profile or a keep-last depth."""
         if qos is None:
             qos = tf_qos()
-        elif isinstance(qos, int):
+        elif isinstance(qos, int) and not isinstance(qos, bool):
             qos = tf_qos(qos)
+        elif not isinstance(qos, QoSProfile):
+            raise TypeError(f'qos must be a QoSProfile or a depth, got {type(qos).__name__}')
         self.node = node
-        self.topic = topic
-        self.pub = node.create_publisher(TransformStamped, topic, qos)
+        self.pub_tf = node.create_publisher(TFMessage, TF_TOPIC, qos)
 
     def send_transform(self, transform: TransformStamped | Iterable[TransformStamped]) -> None:
-        """Publish one ``TransformStamped`` or each of a list (one message per transform)."""
-        for msg in _as_list(transform):
-            self.pub.publish(msg)
+        """Publish one ``TransformStamped``, or a list of them, as one ``TFMessage``."""
+        self.pub_tf.publish(TFMessage(transforms=_as_list(transform)))
 
     sendTransform = send_transform  # noqa: N815 - tf2_ros's name
 
     def destroy(self) -> None:
         """Destroy the publisher."""
-        self.node.destroy_publisher(self.pub)
+        self.node.destroy_publisher(self.pub_tf)
 
 
 class StaticTransformBroadcaster:
-    """Publish static transforms on ``topic`` (default ``/kin/tf_static``; transient-local).
+    """Publish static transforms on ``/tf_static`` (reliable, transient local, keep last 1).
 
-    The broadcaster keeps every child it was given (re-sending a child replaces it). The
-    writer's keep-last history is what a late subscriber receives, so it must hold each current
-    transform exactly once: the publisher starts with depth ``TF_STATIC_DEPTH`` (1000); when the
-    messages published since it was created would not fit (more children, or children re-sent
-    often), the publisher is recreated with a larger depth and every current transform is sent
-    once more. Subscribers need a depth at least the number of static children (the
-    ``TransformListener``'s default is the same 1000).
+    Every call publishes one ``TFMessage`` with all the transforms held, one per child frame
+    (in the order the children were first sent; a re-sent child is replaced in place). ``qos``
+    is a profile, or a keep-last depth of the transient-local profile.
     """
 
-    def __init__(self, node: Node, topic: str = TF_STATIC_TOPIC,
-                 depth: int = TF_STATIC_DEPTH):
-        """Create the transient-local publisher on ``node``."""
+    def __init__(self, node: Node, qos: QoSProfile | int | None = None):
+        """Create the transient-local ``/tf_static`` publisher on ``node``."""
+        if qos is None:
+            qos = tf_static_qos(TF_STATIC_BROADCASTER_DEPTH)
+        elif isinstance(qos, int) and not isinstance(qos, bool):
+            qos = tf_static_qos(qos)
+        elif not isinstance(qos, QoSProfile):
+            raise TypeError(f'qos must be a QoSProfile or a depth, got {type(qos).__name__}')
         self.node = node
-        self.topic = topic
-        self.depth = int(depth)
-        self._children: dict[str, TransformStamped] = {}
-        self._in_history = 0
+        self.net_message = TFMessage()
+        self._index: dict[str, int] = {}
         self._lock = threading.Lock()
-        self.pub = node.create_publisher(TransformStamped, topic, tf_static_qos(self.depth))
+        self.pub_tf = node.create_publisher(TFMessage, TF_STATIC_TOPIC, qos)
 
     @property
     def transforms(self) -> list[TransformStamped]:
         """Every static transform currently held, one per child frame."""
         with self._lock:
-            return list(self._children.values())
+            return list(self.net_message.transforms)
 
     def send_transform(self, transform: TransformStamped | Iterable[TransformStamped]) -> None:
-        """Add or replace static transforms (keyed by ``child_frame_id``) and publish them."""
+        """Add or replace (by ``child_frame_id``) static transforms; publish all of them."""
         items = _as_list(transform)
         with self._lock:
+            held = list(self.net_message.transforms)
             for msg in items:
-                self._children[msg.child_frame_id] = msg
-            if self._in_history + len(items) > self.depth:
-                self._recreate()
-                return
-            for msg in items:
-                self.pub.publish(msg)
-            self._in_history += len(items)
+                at = self._index.get(msg.child_frame_id)
+                if at is None:
+                    self._index[msg.child_frame_id] = len(held)
+                    held.append(msg)
+                else:
+                    held[at] = msg
+            self.net_message.transforms = held
+            self.pub_tf.publish(self.net_message)
 
     sendTransform = send_transform  # noqa: N815 - tf2_ros's name
 
-    def _recreate(self) -> None:
-        depth = self.depth
-        while depth < len(self._children) * 5 // 4:
-            depth *= 2
-        if depth != self.depth:
-            self.node.get_logger().warning(
-                f'{len(self._children)} static transforms on {self.pub.topic_name}: publisher '
-                f'depth raised from {self.depth} to {depth}; listeners joining late need a '
-                f'static depth of at least {len(self._children)}')
-        self.node.destroy_publisher(self.pub)
-        self.depth = depth
-        self.pub = self.node.create_publisher(TransformStamped, self.topic,
-                                              tf_static_qos(self.depth))
-        for msg in self._children.values():
-            self.pub.publish(msg)
-        self._in_history = len(self._children)
-
     def destroy(self) -> None:
         """Destroy the publisher."""
-        self.node.destroy_publisher(self.pub)
+        self.node.destroy_publisher(self.pub_tf)

@@ -1,37 +1,48 @@
 """QoS profiles and topic names of the transform transport (the one place they are defined).
 
-Transforms travel as one ``geometry_msgs/msg/TransformStamped`` per message on ``/kin/tf``
-and ``/kin/tf_static``, never on ``/tf`` and ``/tf_static``: on a ROS system those carry
-``tf2_msgs/msg/TFMessage``, and a second type on the same topic breaks rviz2 and tf2. Both
-are ordinary names, so ``--ros-args -r /kin/tf:=/robot/tf`` remaps them.
+Transforms travel as ``tf2_msgs/msg/TFMessage`` on ``/tf`` and ``/tf_static`` with tf2_ros's
+QoS, so tf2_ros nodes (rviz2, robot_state_publisher, ``tf2_echo``) and kin_ros see each other:
+
+========================  ==========  ===============  ==========================
+topic                     reliability durability       history
+========================  ==========  ===============  ==========================
+``/tf``                   reliable    volatile         keep last 100
+``/tf_static`` publisher  reliable    transient local  keep last 1 (one message
+                                                       holds all its transforms)
+``/tf_static`` listener   reliable    transient local  keep last 100
+========================  ==========  ===============  ==========================
+
+The names are absolute, as tf2_ros's are; ``--ros-args -r /tf:=/robot/tf`` remaps them.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['TF_TOPIC', 'TF_STATIC_TOPIC', 'TF_DEPTH', 'TF_STATIC_DEPTH', 'tf_qos',
-           'tf_static_qos']
+__all__ = ['TF_TOPIC', 'TF_STATIC_TOPIC', 'TF_DEPTH', 'TF_STATIC_DEPTH',
+           'TF_STATIC_BROADCASTER_DEPTH', 'tf_qos', 'tf_static_qos']
 
-TF_TOPIC = '/kin/tf'
-TF_STATIC_TOPIC = '/kin/tf_static'
-#: Keep-last depth of the dynamic topic (messages, one transform each).
+TF_TOPIC = '/tf'
+TF_STATIC_TOPIC = '/tf_static'
+#: Keep-last depth of ``/tf``, publishers and subscribers (messages, each a ``TFMessage``).
 TF_DEPTH = 100
-#: Keep-last depth of the static topic: every static transform of one publisher must fit,
-#: because a late-joining subscriber only receives what the writer's history still holds.
-TF_STATIC_DEPTH = 1000
+#: Keep-last depth of a ``/tf_static`` subscriber (tf2_ros's listener): a late joiner gets one
+#: latched message from each static broadcaster, up to this many at once.
+TF_STATIC_DEPTH = 100
+#: Keep-last depth of a ``/tf_static`` publisher: its one latest message holds every static
+#: transform it sends.
+TF_STATIC_BROADCASTER_DEPTH = 1
 
 
 def tf_qos(depth: int = TF_DEPTH) -> QoSProfile:
-    """Return the QoS of ``/kin/tf``: reliable, volatile, keep-last ``depth`` (100)."""
+    """Return the QoS of ``/tf``: reliable, volatile, keep-last ``depth`` (100)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
 
 def tf_static_qos(depth: int = TF_STATIC_DEPTH) -> QoSProfile:
-    """Return the QoS of ``/kin/tf_static``: reliable, transient-local, keep-last ``depth``.
+    """Return the QoS of ``/tf_static``: reliable, transient local, keep-last ``depth``.
 
-    Publishers and subscribers both use it; the subscriber's depth must be at least the number
-    of static transforms it should receive from one publisher on joining late.
+    The default (100) is the subscriber's; a broadcaster uses ``TF_STATIC_BROADCASTER_DEPTH``.
     """
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
