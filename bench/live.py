@@ -23,7 +23,7 @@ import textwrap
 import threading
 import time
 
-from kin_ros.dds_env import local_ros_environment  # noqa: E402
+from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E402
 from kin_ros.process_group import stop_process_group  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -234,7 +234,7 @@ def _lossless_rate(arrivals: Arrivals, phases) -> tuple[float, str]:
 
 
 def main() -> int:
-    local_ros_environment(domain_range=(101, 200))
+    local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
     phases = _phases()
     floor = measure_floor(phases)
     bridge = measure_bridge(phases)

@@ -9,7 +9,7 @@ printed, never asserted. Goals (issue 7):
 - replay at ``--rate 1``: inter-message timing error within 2x of a bare sleep-until-deadline
   publishing loop; at full speed (``--rate 0``) within 1.5x of the bare reader plus ``publish``.
 
-Processes talk over loopback DDS in ``ROS_DOMAIN_ID`` (170 unless set).
+Processes talk over loopback DDS in ``ROS_DOMAIN_ID`` (unless set, one claimed in 222..232).
 """
 
 import os
@@ -33,7 +33,9 @@ ENV = dict(os.environ)
 ENV.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 ENV.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 ENV.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-ENV.setdefault('ROS_DOMAIN_ID', '170')
+if 'ROS_DOMAIN_ID' not in ENV:
+    from kin_ros.dds_env import BENCH_DOMAIN_IDS, claim_domain_id  # noqa: E402
+    ENV['ROS_DOMAIN_ID'] = str(claim_domain_id(*BENCH_DOMAIN_IDS))
 ENV['PYTHONUNBUFFERED'] = '1'
 os.environ.update(ENV)
 

@@ -19,7 +19,7 @@ import sys
 import threading
 import time
 
-from kin_ros.dds_env import local_ros_environment  # noqa: E402
+from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E402
 
 FRAMES = 100
 BROADCASTERS = 3
@@ -149,7 +149,7 @@ def _percentile(values: list[float], q: float) -> float:
 
 def main() -> int:
     """Run every phase and print the Markdown section."""
-    local_ros_environment(domain_range=(101, 200))
+    local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
     subs = {kind: _start(['sub', kind]) for kind in ('kin', 'floor')}
     pubs = []
     try:

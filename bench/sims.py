@@ -28,7 +28,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from kin_ros.dds_env import local_ros_environment  # noqa: E402
+from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E402
 from kin_ros.models import arc_pose, integrate, integrate_fleet  # noqa: E402
 from kin_ros.process_group import stop_process_group  # noqa: E402
 
@@ -361,7 +361,7 @@ def main() -> int:
         else:
             _child_latency(*args)
         return 0
-    local_ros_environment(domain_range=(101, 200))
+    local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
     rows = integrator_rows() + fleet_rows()
     rows += rate_rows()
     rows += latency_rows()

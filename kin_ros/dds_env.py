@@ -13,13 +13,27 @@ from typing import IO
 
 _LOCKS: list[IO[str]] = []
 
+#: Domain ids whose Fast DDS ports stay below Linux's ephemeral range (32768..60999): ports are
+#: 7400 + 250 * id + offsets, so ids 102..214 collide with ports the kernel hands out to other
+#: sockets, and ids above 232 run past port 65535.
+SAFE_DOMAIN_RANGES = ((0, 101), (215, 232))
+#: The range the test sessions claim from (``test/conftest.py``).
+TEST_DOMAIN_IDS = (1, 100)
+#: The range benchmarks claim from: the top of 215..232, clear of the test range and of the ids
+#: 215..221 kept for runs by hand.
+BENCH_DOMAIN_IDS = (222, 232)
+
 
 def claim_domain_id(first: int, last: int) -> int:
     """Lock a ROS domain id in ``first..last`` that no other process here holds.
 
-    The lock (``/tmp/kin_ros_domain_<id>.lock``) is held until this process ends, so runs that
-    overlap on one machine never share a domain.
+    The range must lie inside one of ``SAFE_DOMAIN_RANGES`` (else ValueError). The lock
+    (``/tmp/kin_ros_domain_<id>.lock``) is held until this process ends, so runs that overlap
+    on one machine never share a domain.
     """
+    if not any(lo <= first <= last <= hi for lo, hi in SAFE_DOMAIN_RANGES):
+        raise ValueError(f'ROS domain ids {first}..{last}: use a range inside 0..101 or '
+                         '215..232 (other ids put Fast DDS ports in the ephemeral range)')
     ids = list(range(first, last + 1))
     random.Random(os.getpid() ^ random.getrandbits(32)).shuffle(ids)
     for domain_id in ids:

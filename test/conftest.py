@@ -11,12 +11,12 @@ import sys
 
 import pytest
 
-from kin_ros.dds_env import local_ros_environment
+from kin_ros.dds_env import TEST_DOMAIN_IDS, local_ros_environment
 
 from procs import Spawner, executable, stop_process  # noqa: F401 - re-exported
 
 REPO = Path(__file__).resolve().parent.parent
-local_ros_environment(domain_range=(1, 100))
+local_ros_environment(domain_range=TEST_DOMAIN_IDS)
 os.environ['PYTHONUNBUFFERED'] = '1'
 
 if os.environ.get('KIN_ROS_BLOCK_RCLPY') == '1':

@@ -5,7 +5,7 @@
 ``/kin/tf_static``; the publisher waits until the recorder's subscriptions have matched, so
 nothing is lost. Run from the repository root with the environment the Makefile sets::
 
-    ROS_DOMAIN_ID=170 .venv/bin/python test/data/make_golden.py [OUT]
+    ROS_DOMAIN_ID=215 .venv/bin/python test/data/make_golden.py [OUT]
 """
 
 import os
