@@ -2,7 +2,7 @@
 
 import math
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -235,15 +235,36 @@ def test_matrix_agrees_with_scipy(q):
                                atol=1e-14)
 
 
+def half_turn_arcs(a: Quaternion, b: Quaternion, t: float) -> list[Quaternion]:
+    """Return the rotations at ``t`` along both ways round from a to b (a half turn apart)."""
+    ra = Rotation.from_quat(a.xyzw)
+    rv = (ra.inv() * Rotation.from_quat(b.xyzw)).as_rotvec()  # angle pi (to ~1e-12)
+    angle = float(np.linalg.norm(rv))
+    other = -rv / angle * (2.0 * math.pi - angle)  # the same end rotation, the other way round
+    return [Quaternion.from_xyzw(*(ra * Rotation.from_rotvec(t * w)).as_quat())
+            for w in (rv, other)]
+
+
 @settings(max_examples=100, deadline=None)
 @given(unit_quaternions(), unit_quaternions(), st.floats(0.0, 1.0))
+# The half-turn ties hypothesis found (a . b = 0: both ways round are shortest), every run.
+@example(Quaternion(0, 0, 0, 1), Quaternion(1, 0, 0, 0), 0.5)
+@example(Quaternion(1, 0, 0, 0), Quaternion(0, 0, 0, 1), 0.5)
+@example(Quaternion(0, 1, 0, 0), Quaternion(0, 0, 1, 0), 0.25)
 def test_slerp_agrees_with_scipy(a, b, t):
     if a.dot(b) < 0:
         b = -b  # scipy's Slerp does not flip; compare on the short arc
-    ref = Slerp([0.0, 1.0], Rotation.from_quat([a.xyzw, b.xyzw]))([t]).as_quat()[0]
-    assert a.slerp(b, t).isclose(Quaternion.from_xyzw(*ref), 1e-12)
-    if abs(a.dot(b)) > 1e-12:  # a half turn has two shortest arcs: -b may take the other
-        assert a.slerp(-b, t).isclose(Quaternion.from_xyzw(*ref), 1e-12)  # shortest path
+    got = [a.slerp(b, t), a.slerp(-b, t)]  # shortest path either way
+    if abs(a.dot(b)) > 1e-12:
+        ref = Slerp([0.0, 1.0], Rotation.from_quat([a.xyzw, b.xyzw]))([t]).as_quat()[0]
+        for q in got:
+            assert q.isclose(Quaternion.from_xyzw(*ref), 1e-12), (q, ref)
+    else:
+        # A half turn has two shortest arcs, and which one scipy's rotation vector (or the sign
+        # of a zero scalar part here) picks is a tie: each result must be one of the two.
+        arcs = half_turn_arcs(a, b, t)
+        for q in got:
+            assert any(q.isclose(arc, 1e-12) for arc in arcs), (q, arcs)
 
 
 def test_slerp_endpoints_and_midpoint():
