@@ -4,7 +4,7 @@
 nodes:
   # robot1: a differential-drive robot with the lecture's wheels (R = 0.05 m, L = 0.15 m).
   # Namespace robot1: topics /robot1/cmd_vel, /robot1/odom, /robot1/joint_states;
-  # frames robot1/odom -> robot1/base_link on /kin/tf.
+  # frames robot1/odom -> robot1/base_link on /tf.
   - type: diff_drive_sim
     name: sim
     namespace: robot1
@@ -60,9 +60,9 @@ demo:
     target: car1/base_link        # and we want its coordinates in this one
   world: world                    # the common root, for the summary and the plot
   robots: [robot1, car1]          # namespaces: <ns>/odom topics, <ns>/base_link frames
-  record:                         # topics for mcap_record (/kin/tf_static is latched)
-    - /kin/tf
-    - /kin/tf_static
+  record:                         # topics for mcap_record (/tf_static is latched)
+    - /tf
+    - /tf_static
     - /robot1/odom
     - /robot1/joint_states
     - /robot1/cmd_vel

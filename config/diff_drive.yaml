@@ -11,7 +11,7 @@
     integration: exact                    # exact | rk2 | euler
     cmd_vel_timeout: 0.5                  # s; 0 disables
     use_stamped_vel: false                # true: cmd_vel is geometry_msgs/TwistStamped
-    enable_odom_tf: true                  # odom -> base_link on /kin/tf
+    enable_odom_tf: true                  # odom -> base_link on /tf
     odom_frame_id: odom
     base_frame_id: base_link
     tf_frame_prefix_enable: true

@@ -110,7 +110,8 @@ def add_bag_parser(sub: argparse._SubParsersAction) -> None:
     rec.add_argument('output', help='new bag directory, or a file name ending in .mcap')
     rec.add_argument('--compression', choices=('zstd', 'none'), default='zstd')
     rec.set_defaults(handler=_cmd_recover)
-    exp = verbs.add_parser('export-tf2', help='write /kin/tf* as tf2_msgs/TFMessage on /tf*')
+    exp = verbs.add_parser('export-tf2', help='convert a recording made before kin_ros moved '
+                           'to /tf: /kin/tf* as tf2_msgs/TFMessage on /tf*')
     exp.add_argument('input')
     exp.add_argument('output', help='new bag directory, or a file name ending in .mcap')
     exp.add_argument('--keep-kin-tf', action='store_true',

@@ -141,7 +141,8 @@ def replay_profile(profiles: list[dict[str, Any]], message_count: int = 0,
     All recorded offers alike (except history and lifespan): that offer with keep-last history.
     Mixed or none: reliable, volatile. The depth is ``default_depth``, but a transient-local
     topic keeps every recorded message (up to ``message_count``), so that a late joiner receives
-    all static transforms, one per message on ``/kin/tf_static``.
+    all static transforms (one message per broadcaster on ``/tf_static``, one per transform on
+    an old recording's ``/kin/tf_static``).
     """
     base = {'history': 'keep_last', 'depth': default_depth, 'reliability': 'reliable',
             'durability': 'volatile', 'deadline': {'sec': 0, 'nsec': 0},

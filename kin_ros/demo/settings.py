@@ -28,7 +28,7 @@ class DemoSettings:
     target: str = 'car1/base_link'
     world: str = 'world'
     robots: tuple[str, ...] = ('robot1', 'car1')
-    record: tuple[str, ...] = ('/kin/tf', '/kin/tf_static')
+    record: tuple[str, ...] = ('/tf', '/tf_static')
 
     def with_overrides(self, **values: Any) -> DemoSettings:
         """Return a copy with the non-None ``values`` replaced (command-line options)."""

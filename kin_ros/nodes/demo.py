@@ -164,7 +164,7 @@ def _wait_ready(question, settings: DemoSettings, children: Sequence[Child]) -> 
         return all(c.running() for c in children)
 
     def recording() -> bool:
-        topics = ['/kin/tf', *(settings.odom_topic(r) for r in settings.robots)]
+        topics = ['/tf', *(settings.odom_topic(r) for r in settings.robots)]
         return all(question.subscribed_by(t, 'mcap_record') for t in topics)
 
     ok = question.wait_until(lambda: question.can_answer() and recording(), STARTUP_TIMEOUT,

@@ -5,7 +5,7 @@ Subscriptions are raw (the CDR bytes are written as received, never deserialized
 info rclpy passes to a two-argument callback (``received_timestamp``, ``source_timestamp``).
 Topics are found by polling the graph every 0.5 s, so with ``-a`` topics that appear later are
 recorded too. Each subscription asks for what every publisher offers (reliable only if all are,
-transient-local only if all are, as rosbag2 does), so latched messages (``/kin/tf_static``) are
+transient-local only if all are, as rosbag2 does), so latched messages (``/tf_static``) are
 recorded even when they were published before the recorder started.
 
 SIGINT or SIGTERM finish the file(s) and ``metadata.yaml``; chunks are flushed every 0.5 s, so a

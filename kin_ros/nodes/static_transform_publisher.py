@@ -1,4 +1,4 @@
-"""Publish static transforms on ``/kin/tf_static``: Jazzy's flags, or many from a params file.
+"""Publish static transforms on ``/tf_static``: Jazzy's flags, or many from a params file.
 
 Command line (as tf2_ros's ``static_transform_publisher`` in Jazzy)::
 
@@ -27,7 +27,6 @@ from rclpy.utilities import remove_ros_args
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.ros.broadcasters import StaticTransformBroadcaster
 from kin_ros.ros.conversions import to_transform_stamped
-from kin_ros.ros.qos import TF_STATIC_TOPIC
 from kin_ros.ros.runtime import run_node
 
 __all__ = ['StaticTransformSpec', 'StaticTransformPublisher', 'parse_command_line',
@@ -87,7 +86,7 @@ def parse_command_line(argv: Sequence[str]) -> StaticTransformSpec | None:
     """
     parser = argparse.ArgumentParser(
         prog='static_transform_publisher',
-        description='Publish a static transform T_parent_child on /kin/tf_static '
+        description='Publish a static transform T_parent_child on /tf_static '
                     '(translation in metres, angles in radians).')
     for name in ('x', 'y', 'z'):
         parser.add_argument(f'--{name}', type=float, default=None,
@@ -186,12 +185,11 @@ class StaticTransformPublisher(Node):
     """
 
     def __init__(self, specs: Iterable[StaticTransformSpec] = (), *,
-                 node_name: str = 'static_transform_publisher', topic: str = TF_STATIC_TOPIC,
-                 **node_kwargs):
+                 node_name: str = 'static_transform_publisher', **node_kwargs):
         """Create the node and publish every transform."""
         super().__init__(node_name, **node_kwargs)
         self.specs = list(specs) + specs_from_parameters(self)
-        self.broadcaster = StaticTransformBroadcaster(self, topic)
+        self.broadcaster = StaticTransformBroadcaster(self)
         stamp_ns = self.get_clock().now().nanoseconds
         self.broadcaster.send_transform(self.messages(stamp_ns))
         for spec in self.specs:

@@ -117,7 +117,7 @@ class TfEcho(Node):
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='tf_echo', description='Print the transform of TARGET in SOURCE '
-        '(lookup_transform(SOURCE, TARGET)) from /kin/tf and /kin/tf_static.')
+        '(lookup_transform(SOURCE, TARGET)) from /tf and /tf_static.')
     parser.add_argument('source', help='source frame: the frame the result is expressed in')
     parser.add_argument('target', help='target frame: the frame whose pose is printed')
     parser.add_argument('rate_positional', nargs='?', type=float, help=argparse.SUPPRESS)

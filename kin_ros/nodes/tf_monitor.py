@@ -118,7 +118,7 @@ def main(args: list[str] | None = None) -> int:
     """Run ``tf_monitor``; with ``-t``/``--once`` print one report and exit (1 if no data)."""
     argv = sys.argv if args is None else ['tf_monitor'] + list(args)
     parser = argparse.ArgumentParser(
-        prog='tf_monitor', description='Per-frame rate and delay of /kin/tf and /kin/tf_static; '
+        prog='tf_monitor', description='Per-frame rate and delay of /tf and /tf_static; '
         'with two frames also the net delay of the chain between them.')
     parser.add_argument('frames', nargs='*', metavar='FRAME', help='FRAME_A FRAME_B (optional)')
     parser.add_argument('-t', '--time', type=float, default=None,

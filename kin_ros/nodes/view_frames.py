@@ -70,7 +70,7 @@ def main(args: list[str] | None = None) -> int:
     """Run ``view_frames``: listen ``-t`` seconds, write the files, print their names."""
     argv = sys.argv if args is None else ['view_frames'] + list(args)
     parser = argparse.ArgumentParser(
-        prog='view_frames', description='Listen to /kin/tf and /kin/tf_static, then write the '
+        prog='view_frames', description='Listen to /tf and /tf_static, then write the '
         'frame tree as YAML, Graphviz DOT (.gv) and PNG.')
     parser.add_argument('-t', '--time', type=float, default=5.0,
                         help='seconds to listen (default 5)')
@@ -91,7 +91,7 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = ViewFrames()
-        print(f'Listening to /kin/tf and /kin/tf_static for {a.time:g} seconds', flush=True)
+        print(f'Listening to /tf and /tf_static for {a.time:g} seconds', flush=True)
         deadline = time.monotonic() + a.time
         while rclpy.ok() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=min(0.1, max(0.0, deadline - time.monotonic())))
