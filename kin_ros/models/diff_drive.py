@@ -1,7 +1,10 @@
-"""Differential-drive and skid-steer kinematics (the lecture's model, REP 103 body axes).
+"""Differential-drive and skid-steer kinematics (REP 103 body axes).
 
 ``v`` is the forward speed of the axle midpoint (m/s), ``w`` the yaw rate (rad/s, positive
 counter-clockwise), wheel speeds are angular (rad/s, positive rolls the robot forward).
+Wheels are always given left first, then right: ``WheelSpeeds(left, right)``, the order of
+the simulators' joints ``[left_wheel_joint, right_wheel_joint]``; ``forward`` takes them by
+keyword only, so a call cannot swap them.
 """
 
 from __future__ import annotations
@@ -19,10 +22,10 @@ class BodyTwist(NamedTuple):
 
 
 class WheelSpeeds(NamedTuple):
-    """Angular speeds of the right and left wheels (rad/s)."""
+    """Angular speeds of the left and right wheels (rad/s), in joint order."""
 
-    omega_right: float
-    omega_left: float
+    left: float
+    right: float
 
 
 def _positive(name: str, value: float) -> float:
@@ -36,9 +39,9 @@ def _positive(name: str, value: float) -> float:
 class DiffDrive:
     """Two coupled wheel sides of radius ``wheel_radius`` (m), ``wheel_separation`` (m) apart.
 
-    ``forward`` answers the lecture's question 1 (wheel speeds -> body twist), ``inverse``
-    question 2 (desired twist -> wheel speeds). Example: R = 0.05, L = 0.15, v = 0.1,
-    w = 0.05 gives omega_right = 2.075 and omega_left = 1.925 rad/s.
+    ``forward`` turns wheel speeds into the body twist, ``inverse`` a desired twist into wheel
+    speeds. Example: R = 0.05 m, L = 0.15 m, v = 0.1 m/s, w = 0.05 rad/s needs
+    ``WheelSpeeds(left=1.925, right=2.075)`` rad/s.
     """
 
     wheel_radius: float
@@ -53,16 +56,19 @@ class DiffDrive:
         """Track width (m) that relates wheel-speed difference to yaw rate."""
         return float(self.wheel_separation)
 
-    def forward(self, omega_right: float, omega_left: float) -> BodyTwist:
-        """Return the body twist for wheel speeds (rad/s): v = R/2 (wR + wL), w = R/L (wR - wL)."""
+    def forward(self, *, left: float, right: float) -> BodyTwist:
+        """Return the body twist for wheel speeds (rad/s): v = R/2 (wR + wL), w = R/L (wR - wL).
+
+        Keyword-only (``forward(left=..., right=...)``); ``forward(**speeds._asdict())`` takes
+        a ``WheelSpeeds``.
+        """
         r = self.wheel_radius
-        return BodyTwist(0.5 * r * (omega_right + omega_left),
-                         r * (omega_right - omega_left) / self.effective_separation)
+        return BodyTwist(0.5 * r * (right + left), r * (right - left) / self.effective_separation)
 
     def inverse(self, v: float, w: float) -> WheelSpeeds:
-        """Return the wheel speeds (rad/s) that drive the body twist (v m/s, w rad/s)."""
+        """Return the wheel speeds (rad/s, left then right) that drive (v m/s, w rad/s)."""
         half = 0.5 * w * self.effective_separation
-        return WheelSpeeds((v + half) / self.wheel_radius, (v - half) / self.wheel_radius)
+        return WheelSpeeds((v - half) / self.wheel_radius, (v + half) / self.wheel_radius)
 
 
 @dataclass(frozen=True)

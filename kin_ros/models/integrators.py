@@ -6,9 +6,12 @@ Three methods, each for one pose (floats) or a whole fleet at once (numpy arrays
   ``dx = v dt cos(yaw + w dt / 2) sinc(w dt / 2)`` (and ``sin`` for ``dy``), which equals the
   lecture's ``(v / w)(sin(yaw + w dt) - sin yaw)`` but has no cancellation as ``w -> 0``:
   ``sinc`` switches to its series below a threshold, so the straight-line limit
-  ``dx = v dt cos(yaw)`` comes out with full precision (ERRATA items 1 and 2).
+  ``dx = v dt cos(yaw)`` comes out with full precision (the formula over ``w`` loses every
+  digit as ``w -> 0``, and the straight line is ``x += v dt cos(yaw)``,
+  ``y += v dt sin(yaw)``).
 - ``rk2``: the midpoint rule (heading at ``yaw + w dt / 2``), as ros2_controllers' odometry.
-- ``euler``: the lecture's first-order model (heading at the start of the step).
+- ``euler``: the first-order model (heading at the start of the step), as the lecture's
+  discrete model.
 
 Units: metres, radians, seconds; ``v`` in m/s along the body x axis, ``w`` in rad/s about z.
 """
@@ -87,6 +90,18 @@ def _integrate_scalar(x: float, y: float, yaw: float, v: float, w: float, dt: fl
     dist, heading = _chord(yaw, v, dyaw, dt, method)
     return Pose2D(x + dist * math.cos(heading), y + dist * math.sin(heading),
                   math.remainder(yaw + dyaw, _TWO_PI))
+
+
+def step_pose(pose: tuple[float, float, float], v: float, w: float, dt: float,
+              method: str = 'exact') -> Pose2D:
+    """Advance one pose (x m, y m, yaw rad) by (v m/s, w rad/s) for ``dt`` s; floats only.
+
+    The scalar path of ``integrate`` without numpy (the simulators' step); ``yaw`` is wrapped.
+    """
+    if method not in METHODS:
+        _check_method(method)
+    x, y, yaw = pose
+    return _integrate_scalar(x, y, yaw, v, w, dt, method)
 
 
 def integrate(pose, v, w, dt: float, method: str = 'exact'):

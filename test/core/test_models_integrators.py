@@ -14,7 +14,7 @@ yaws = st.floats(-math.pi, math.pi, allow_nan=False)
 
 
 def closed_arc(x0, y0, yaw0, v, w, t):
-    """Return the lecture's arc formula (exact for constant commands, valid for w != 0)."""
+    """Return the arc formula (v/w)(sin(yaw + w t) - sin yaw), ... (exact, valid for w != 0)."""
     r = v / w
     return (x0 + r * (math.sin(yaw0 + w * t) - math.sin(yaw0)),
             y0 - r * (math.cos(yaw0 + w * t) - math.cos(yaw0)), yaw0 + w * t)
@@ -22,7 +22,7 @@ def closed_arc(x0, y0, yaw0, v, w, t):
 
 @pytest.mark.parametrize('method', METHODS)
 def test_straight_line_all_methods(method):
-    # ERRATA 1: x += v dt cos(yaw), y += v dt sin(yaw) (the lecture swaps sin/cos, drops dt).
+    # A straight line: x += v dt cos(yaw), y += v dt sin(yaw).
     p = integrate((1.0, -2.0, 0.3), 0.5, 0.0, 4.0, method)
     assert p.x == pytest.approx(1.0 + 2.0 * math.cos(0.3), abs=1e-15)
     assert p.y == pytest.approx(-2.0 + 2.0 * math.sin(0.3), abs=1e-15)
@@ -43,7 +43,7 @@ def test_exact_matches_closed_arc_in_one_step_and_many():
 
 
 def test_lecture_turn_one_second():
-    # v = 0.1 m/s, w = 0.05 rad/s (the lecture's example), from the origin for 1 s.
+    # v = 0.1 m/s, w = 0.05 rad/s (the worked example), from the origin for 1 s.
     p = integrate((0.0, 0.0, 0.0), 0.1, 0.05, 1.0)
     assert p.x == pytest.approx(2.0 * math.sin(0.05), rel=1e-14)
     assert p.y == pytest.approx(2.0 * (1.0 - math.cos(0.05)), rel=1e-12)
