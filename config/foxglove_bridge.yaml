@@ -8,7 +8,7 @@ foxglove_bridge:
     # Open ws://127.0.0.1:8765 in Foxglove (Open connection -> Foxglove WebSocket).
     port: 8765
     # Topics to forward; leave unset (or []) to forward every topic that has a publisher.
-    # topics: [/kin/tf, /kin/tf_static, /robot1/odom, /car1/odom]
+    # topics: [/tf, /tf_static, /robot1/odom, /car1/odom]
     # Regular expression of topics not to forward (re.search on the absolute name).
     exclude: ^/parameter_events$
     # Seconds between polls of the graph for new and vanished topics.

@@ -4,13 +4,15 @@ Built on ``foxglove-sdk`` (``foxglove.start_server``): each ROS topic is one raw
 message encoding ``cdr`` and a ``ros2msg`` schema; ``LiveChannel.log`` forwards the serialized
 bytes as they are, stamped with a log time in integer nanoseconds.
 
-Latching: the SDK keeps no last message per channel, so a client that connects after a
-transient-local publisher (``/kin/tf_static``) would never see its messages. A latched channel
-keeps the last ``latched_depth`` distinct messages and logs them again whenever a client
-subscribes to it. They go to every subscriber of that channel, not only to the new one: the
-Python SDK's ``Client`` carries a client id, which is not the sink id ``Channel.log(sink_id=)``
-needs (with another sink open the two differ), so a targeted re-send could reach the wrong
-client. Repeating a static transform to a client that has it already changes nothing.
+Clients connect to a ``WebSocketFront`` (``kin_ros.live.front``) on ``host:port``, which
+accepts both ``foxglove.sdk.v1`` and the published ``foxglove.websocket.v1`` (Foxglove Studio
+1.x) and relays each client to the SDK server, bound to a free loopback port of its own.
+
+Latching: the SDK keeps no last message per channel, so a client that subscribes after a
+transient-local publisher (``/tf_static``) sent would never see its messages. A latched channel
+keeps the last ``latched_depth`` distinct messages; the front sends them to each new
+subscription of that channel (that subscription only, with their original log times) as soon
+as the client subscribes.
 
 Example::
 
@@ -23,20 +25,24 @@ Example::
 from __future__ import annotations
 
 from collections import deque
+import errno
 import threading
+from typing import Callable
+from urllib.parse import quote
 
 import foxglove
 from foxglove.websocket import ServerListener
 
+from kin_ros.live.front import SUBPROTOCOLS, WebSocketFront
+
 __all__ = ['LiveServer', 'LiveChannel', 'LiveServerError', 'MESSAGE_ENCODING',
-           'SCHEMA_ENCODING', 'SUBPROTOCOL']
+           'SCHEMA_ENCODING', 'SUBPROTOCOLS']
 
 #: Message and schema encodings of a ROS 2 channel, as in rosbag2's MCAP files.
 MESSAGE_ENCODING = 'cdr'
 SCHEMA_ENCODING = 'ros2msg'
-#: The WebSocket subprotocol foxglove-sdk 0.30 accepts; same wire format as the older
-#: ``foxglove.websocket.v1`` (which this server refuses at the handshake).
-SUBPROTOCOL = 'foxglove.sdk.v1'
+#: Where the Foxglove web app lives (``app_url``).
+FOXGLOVE_APP = 'https://app.foxglove.dev/'
 
 
 class LiveServerError(RuntimeError):
@@ -93,20 +99,13 @@ class LiveChannel:
         with self._lock:
             return list(self._latched)
 
-    def replay(self) -> int:
-        """Log the kept messages again with their original log times; return how many."""
-        kept = self.kept()
-        for data, log_time_ns in kept:
-            self._channel.log(data, log_time=log_time_ns)
-        return len(kept)
-
     def close(self) -> None:
         """Unadvertise the channel."""
         self._channel.close()
 
 
 class _Listener(ServerListener):
-    """Re-send a latched channel's kept messages when a client subscribes to it."""
+    """Count the subscribers of each channel (the front's upstream connections)."""
 
     def __init__(self, server: LiveServer):
         self._server = server
@@ -123,11 +122,12 @@ class LiveServer:
 
     ``host`` defaults to loopback; the server binds nothing else unless told. ``port`` 0 picks
     a free port (read it back from ``port``). Raises ``LiveServerError`` with the cause and the
-    fix when the address cannot be bound.
+    fix when the address cannot be bound. ``warn`` receives one line per refused client.
     """
 
     def __init__(self, host: str = '127.0.0.1', port: int = 8765,
-                 name: str = 'kin_ros foxglove_bridge', message_backlog_size: int = 1024):
+                 name: str = 'kin_ros foxglove_bridge', message_backlog_size: int = 1024,
+                 warn: Callable[[str], None] | None = None):
         """Start serving at once on ``host:port``."""
         if not 0 <= port <= 65535:
             raise LiveServerError(f'port {port} is out of range: use 0..65535 (0 = any free)')
@@ -138,11 +138,17 @@ class LiveServer:
         self._lock = threading.Lock()
         try:
             self._server = foxglove.start_server(
-                name=name, host=host, port=port, server_listener=_Listener(self),
+                name=name, host='127.0.0.1', port=0, server_listener=_Listener(self),
                 context=self._context, message_backlog_size=message_backlog_size)
         except (RuntimeError, ValueError, OSError) as exc:
-            reason = str(exc)
-            if 'in use' in reason.lower():
+            raise LiveServerError(f'Foxglove WebSocket server not started: {exc}') from exc
+        try:
+            self._front = WebSocketFront(host, port, f'ws://127.0.0.1:{self._server.port}',
+                                         self.latched_messages, warn)
+        except (OSError, ValueError) as exc:
+            self._server.stop()
+            reason = f'{type(exc).__name__}: {exc}'
+            if getattr(exc, 'errno', None) == errno.EADDRINUSE or 'in use' in reason.lower():
                 hint = (f'port {port} on {host} is already in use (another foxglove_bridge?): '
                         'stop that process or choose another port, e.g. '
                         '--ros-args -p port:=8766')
@@ -150,7 +156,7 @@ class LiveServer:
                 hint = f'cannot listen on {host}:{port}: check the host and port parameters'
             raise LiveServerError(f'Foxglove WebSocket server not started: {hint} ({reason})') \
                 from exc
-        self.port = self._server.port
+        self.port = self._front.port
 
     @property
     def url(self) -> str:
@@ -161,7 +167,7 @@ class LiveServer:
     @property
     def app_url(self) -> str:
         """A Foxglove web-app link that opens this server as its data source."""
-        return self._server.app_url() or ''
+        return f'{FOXGLOVE_APP}?ds=foxglove-websocket&ds.url={quote(self.url, safe="")}'
 
     def add_channel(self, topic: str, type_name: str, definition: str,
                     latched_depth: int = 0) -> LiveChannel:
@@ -200,13 +206,23 @@ class LiveServer:
         if live is not None:
             live.close()
 
+    def latched_messages(self, channel_id: int) -> list[tuple[bytes, int]] | None:
+        """Return what a new subscription of ``channel_id`` gets first (None: no such channel).
+
+        The kept (bytes, log time ns) messages of a latched channel, oldest first; [] for a
+        channel that is not latched.
+        """
+        with self._lock:
+            live = self._channels.get(channel_id)
+        if live is None:
+            return None
+        return live.kept() if live.latched else []
+
     def _on_subscribe(self, channel_id: int, change: int) -> None:
         with self._lock:
             live = self._channels.get(channel_id)
             if live is not None:
                 live.subscribers += change
-        if live is not None and live.latched and change > 0:
-            live.replay()
 
     def stop(self) -> None:
         """Unadvertise every channel and stop the server (idempotent)."""
@@ -216,4 +232,5 @@ class LiveServer:
             self._channels.clear()
         for live in channels:
             live.close()
+        self._front.stop()
         self._server.stop()

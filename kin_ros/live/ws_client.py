@@ -1,7 +1,8 @@
 """A minimal Foxglove WebSocket client (protocol v1), for tests, benchmarks and scripts.
 
 It speaks the protocol as the Foxglove app does, with the ``websockets`` package (a test
-dependency, imported when a client is created): the subprotocol ``foxglove.sdk.v1``; the server
+dependency, imported when a client is created): the subprotocol ``foxglove.sdk.v1`` (or, with
+``subprotocol=``, Foxglove Studio 1.x's ``foxglove.websocket.v1``: the same messages); the server
 sends ``serverInfo`` and ``advertise`` (JSON text frames); the client sends ``subscribe``
 (``{"op": "subscribe", "subscriptions": [{"id": <subscription id>, "channelId": <id>}]}``); the
 server answers with binary ``messageData`` frames: opcode ``0x01``, uint32 subscription id,
@@ -24,9 +25,11 @@ import threading
 import time
 
 __all__ = ['FoxgloveClient', 'AdvertisedChannel', 'ReceivedMessage', 'MESSAGE_DATA',
-           'SUBPROTOCOL', 'parse_message_data']
+           'SUBPROTOCOL', 'LEGACY_SUBPROTOCOL', 'parse_message_data']
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
+#: The published protocol's name, which Foxglove Studio 1.x and ``@foxglove/ws-protocol`` offer.
+LEGACY_SUBPROTOCOL = 'foxglove.websocket.v1'
 #: Opcode of a server binary ``messageData`` frame.
 MESSAGE_DATA = 0x01
 _HEADER = struct.Struct('<BIQ')
@@ -70,13 +73,15 @@ class FoxgloveClient:
     subscribed topic so far, in order.
     """
 
-    def __init__(self, url: str, open_timeout: float = 10.0):
-        """Connect to ``url`` (``ws://host:port``) and start reading."""
+    def __init__(self, url: str, open_timeout: float = 10.0, subprotocol: str = SUBPROTOCOL):
+        """Connect to ``url`` (``ws://host:port``) offering ``subprotocol``; start reading."""
         from websockets.sync.client import connect
 
         self.url = url
-        self._ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=open_timeout,
+        self._ws = connect(url, subprotocols=[subprotocol], open_timeout=open_timeout,
                            max_size=None, compression=None, legacy=True)
+        #: The subprotocol the server accepted.
+        self.subprotocol = self._ws.subprotocol
         self.server_info: dict | None = None
         self._channels: dict[int, AdvertisedChannel] = {}
         self._topics: dict[str, AdvertisedChannel] = {}
@@ -211,6 +216,12 @@ class FoxgloveClient:
             self._messages.setdefault(topic, [])
         self._send_subscribe(subscription_id, channel.id)
         return subscription_id
+
+    def unsubscribe(self, subscription_id: int) -> None:
+        """End subscription ``subscription_id``; what arrived on its topic stays in messages()."""
+        with self._cond:
+            self._subscriptions.pop(subscription_id, None)
+        self._ws.send(json.dumps({'op': 'unsubscribe', 'subscriptionIds': [subscription_id]}))
 
     def messages(self, topic: str) -> list[ReceivedMessage]:
         """Return a copy of what arrived on subscribed ``topic`` so far."""

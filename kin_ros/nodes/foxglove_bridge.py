@@ -7,7 +7,7 @@ connection -> Foxglove WebSocket) and import ``config/foxglove_layout.json``. Se
 
 Example::
 
-    foxglove_bridge --ros-args -p port:=8765 -p topics:="[/kin/tf, /kin/tf_static, /robot1/odom]"
+    foxglove_bridge --ros-args -p port:=8765 -p topics:="[/tf, /tf_static, /robot1/odom]"
     foxglove_bridge --ros-args --params-file config/foxglove_bridge.yaml
 """
 
@@ -85,7 +85,8 @@ class FoxgloveBridge(Node):
         if not _is_loopback(self.config.host):
             self.get_logger().warning(
                 f'host {self.config.host} is not loopback: other machines can connect')
-        self.server = LiveServer(self.config.host, self.config.port)
+        self.server = LiveServer(self.config.host, self.config.port,
+                                 warn=self.get_logger().warning)
         self.core = FoxgloveBridgeCore(
             self, self.server, TopicFilter(self.config.topics, self.config.exclude))
         self.get_logger().info(

@@ -4,7 +4,7 @@
 least one publisher creates a raw subscription (no deserialisation) with QoS matched to the
 publishers (``subscription_qos``) and a ``LiveServer`` channel whose schema is
 ``kin_ros.bag.schema.message_definition`` of the topic's type (the same text the MCAP writer
-stores). Transient-local topics (``/kin/tf_static``) become latched channels, so a client that
+stores). Transient-local topics (``/tf_static``) become latched channels, so a client that
 connects late still receives them. A topic whose publishers are all gone is unadvertised.
 """
 
@@ -31,7 +31,7 @@ __all__ = ['BridgeConfig', 'TopicFilter', 'FoxgloveBridgeCore', 'subscription_qo
 #: Keep-last depth of the subscription to a volatile topic (messages).
 VOLATILE_DEPTH = 100
 #: Keep-last depth for a transient-local topic, and how many distinct messages the latched
-#: channel keeps for late clients: as deep as ``/kin/tf_static``'s writers.
+#: channel keeps for late clients: as deep as a tf2_ros ``/tf_static`` listener.
 LATCHED_DEPTH = TF_STATIC_DEPTH
 
 

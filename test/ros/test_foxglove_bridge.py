@@ -16,6 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.qos import QoSProfile
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.bag.schema import message_definition
 from kin_ros.live.ws_client import AdvertisedChannel, FoxgloveClient
@@ -70,12 +71,12 @@ def stamp_key(stamp) -> tuple[int, int]:
 
 
 class Publisher:
-    """Publish Odometry on /robot1/odom and TransformStamped on /kin/tf at 20 Hz from probe."""
+    """Publish Odometry on /robot1/odom and a TFMessage on /tf at 20 Hz from probe."""
 
     def __init__(self, node):
         self.node = node
         self.odom_pub = node.create_publisher(Odometry, ODOM_TOPIC, QoSProfile(depth=10))
-        self.tf_pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
+        self.tf_pub = node.create_publisher(TFMessage, TF_TOPIC, tf_qos())
         self.sent: dict[tuple[int, int], tuple[Odometry, TransformStamped]] = {}
         self.lock = threading.Lock()
         self.count = 0
@@ -105,7 +106,7 @@ class Publisher:
         with self.lock:
             self.sent[stamp_key(stamp)] = (odom, tf)
         self.odom_pub.publish(odom)
-        self.tf_pub.publish(tf)
+        self.tf_pub.publish(TFMessage(transforms=[tf]))
 
     def destroy(self):
         self.node.destroy_timer(self.timer)
@@ -121,7 +122,7 @@ def test_forwards_odometry_and_transforms_live_and_unadvertises(spawn, probe):
         odom_channel = client.wait_for_channel(ODOM_TOPIC, timeout=20.0)
         tf_channel = client.wait_for_channel(TF_TOPIC, timeout=20.0)
         assert odom_channel.schema_name == 'nav_msgs/msg/Odometry'
-        assert tf_channel.schema_name == 'geometry_msgs/msg/TransformStamped'
+        assert tf_channel.schema_name == 'tf2_msgs/msg/TFMessage'
         # Only the listed topics: not /rosout, /parameter_events, nor the probe's others.
         assert client.topics() == sorted([ODOM_TOPIC, TF_TOPIC])
         client.subscribe(ODOM_TOPIC)
@@ -152,7 +153,7 @@ def test_forwards_odometry_and_transforms_live_and_unadvertises(spawn, probe):
         ordinal = sorted(sent)
         assert ordinal.index(keys[-1]) >= published_before
         for received in tfs:
-            msg = decode_tf(received.payload)
+            (msg,) = decode_tf(received.payload).transforms
             _, tf = sent[stamp_key(msg.header.stamp)]
             assert (msg.header.frame_id, msg.child_frame_id) == ('robot1/odom',
                                                                'robot1/base_link')
@@ -177,7 +178,7 @@ def static_publisher(spawn, parent: str, child: str, *xyz: float):
 
 def test_client_connecting_late_still_gets_static_transforms(spawn):
     port = free_port()
-    # Two static publishers before the bridge, one transform each on /kin/tf_static.
+    # Two static publishers before the bridge, one transform each on /tf_static.
     static_publisher(spawn, 'world', 'robot1/odom', 1.0, 2.0, 0.0)
     static_publisher(spawn, 'world', 'car1/odom', -3.0, 0.5, 0.25)
     bridge = start_bridge(spawn, port, '--params-file', PARAMS,
@@ -189,10 +190,10 @@ def test_client_connecting_late_still_gets_static_transforms(spawn):
         decode = decoder(channel)
         found = {}
         for received in client.messages(TF_STATIC_TOPIC):
-            msg = decode(received.payload)
-            t = msg.transform.translation
-            found[msg.child_frame_id] = (msg.header.frame_id, (t.x, t.y, t.z),
-                                         msg.transform.rotation.z, msg.transform.rotation.w)
+            for msg in decode(received.payload).transforms:
+                t = msg.transform.translation
+                found[msg.child_frame_id] = (msg.header.frame_id, (t.x, t.y, t.z),
+                                             msg.transform.rotation.z, msg.transform.rotation.w)
         return found
 
     def complete(client: FoxgloveClient) -> bool:
@@ -286,12 +287,12 @@ def test_real_simulator_driven_by_cmd_vel(spawn, probe):
             assert ws.twist.twist.angular.z == pytest.approx(0.5)
         first, last = over_ws[common[0]], over_ws[common[-1]]
         assert last.pose.pose.position.x != first.pose.pose.position.x   # it drives
-        # The odom -> base_link transform on /kin/tf matches the odometry pose of its stamp.
+        # The odom -> base_link transform on /tf matches the odometry pose of its stamp.
         transforms = {}
         for received in client.messages(TF_TOPIC):
-            msg = decode_tf(received.payload)
-            if msg.child_frame_id == 'robot1/base_link':
-                transforms[stamp_key(msg.header.stamp)] = msg
+            for msg in decode_tf(received.payload).transforms:
+                if msg.child_frame_id == 'robot1/base_link':
+                    transforms[stamp_key(msg.header.stamp)] = msg
         matched = [k for k in over_ws if k in transforms]
         assert matched
         for key in matched:

@@ -8,8 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 import pytest
 
+from kin_ros.live.front import SUBPROTOCOLS
 from kin_ros.live.server import LiveChannel, LiveServer, LiveServerError
-from kin_ros.live.ws_client import FoxgloveClient, parse_message_data
+from kin_ros.live.ws_client import LEGACY_SUBPROTOCOL, FoxgloveClient, parse_message_data
 
 from conftest import wait_for
 
@@ -56,6 +57,86 @@ def test_latched_channel_replays_distinct_messages_to_each_new_subscriber(server
             client.subscribe('/static')
             received = client.wait_for_messages('/static', count=2, timeout=10.0)
             assert [(m.payload, m.log_time_ns) for m in received] == [(b'a', 30), (b'c', 40)]
+
+
+@pytest.mark.parametrize('subprotocol', ['foxglove.sdk.v1', LEGACY_SUBPROTOCOL])
+def test_each_subprotocol_is_accepted_and_carries_the_same_frames(server, subprotocol):
+    """Studio 1.x offers foxglove.websocket.v1, the SDK's clients foxglove.sdk.v1(.1)."""
+    channel = server.add_channel('/chatter', 'std_msgs/msg/String', STRING_DEFINITION)
+    with FoxgloveClient(server.url, subprotocol=subprotocol) as client:
+        assert client.subprotocol == subprotocol
+        assert wait_for(lambda: client.server_info is not None, timeout=10.0)
+        assert client.server_info['name'] == 'kin_ros foxglove_bridge'
+        assert client.wait_for_channel('/chatter').schema == STRING_DEFINITION
+        subscription = client.subscribe('/chatter')
+        assert wait_for(lambda: channel.subscribers == 1, timeout=10.0)
+        for i in range(3):
+            channel.log(bytes([i]) * 8, 100 + i)
+        received = client.wait_for_messages('/chatter', count=3, timeout=10.0)
+        assert [(m.subscription_id, m.payload, m.log_time_ns) for m in received] == [
+            (subscription, bytes([i]) * 8, 100 + i) for i in range(3)]
+    assert wait_for(lambda: channel.subscribers == 0, timeout=10.0)
+
+
+def test_sdk_v1_1_passes_through_with_its_own_advertise_format(server):
+    from websockets.sync.client import connect
+
+    assert SUBPROTOCOLS == ('foxglove.sdk.v1.1', 'foxglove.sdk.v1', LEGACY_SUBPROTOCOL)
+    server.add_channel('/chatter', 'std_msgs/msg/String', STRING_DEFINITION)
+    with connect(server.url, subprotocols=['foxglove.sdk.v1.1', 'foxglove.sdk.v1'],
+                 open_timeout=10) as ws:
+        assert ws.subprotocol == 'foxglove.sdk.v1.1'   # the newest one both sides speak
+        assert json.loads(ws.recv(timeout=10))['op'] == 'serverInfo'
+        advertise = json.loads(ws.recv(timeout=10))
+        assert advertise['op'] == 'advertise'
+        assert advertise['schemas'][0]['data'] == STRING_DEFINITION   # v1.1: schemas apart
+        assert advertise['channels'][0]['topic'] == '/chatter'
+
+
+def test_client_offering_no_foxglove_subprotocol_gets_http_400():
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    refused = []
+    live = LiveServer('127.0.0.1', 0, warn=refused.append)
+    try:
+        with pytest.raises(InvalidStatus) as info:
+            connect(live.url, subprotocols=['foxglove.websocket.v2'], open_timeout=10)
+        assert info.value.response.status_code == 400
+        assert b'foxglove.websocket.v1' in info.value.response.body
+        assert len(refused) == 1 and "['foxglove.websocket.v2']" in refused[0]
+    finally:
+        live.stop()
+
+
+def test_latched_messages_go_to_each_new_subscription_only(server):
+    """A late subscription gets every kept message; the ones already subscribed get nothing new."""
+    channel = server.add_channel('/static', 'std_msgs/msg/String', STRING_DEFINITION,
+                                 latched_depth=10)
+    kept = [(b'world->robot1/odom', 10), (b'world->car1/odom', 20), (b'base->camera', 30)]
+    for data, log_time in kept:
+        channel.log(data, log_time)
+    with FoxgloveClient(server.url, subprotocol=LEGACY_SUBPROTOCOL) as first, \
+            FoxgloveClient(server.url) as second:
+        first_id = first.subscribe('/static')
+        got = first.wait_for_messages('/static', count=3, timeout=10.0)
+        assert [(m.subscription_id, m.payload, m.log_time_ns) for m in got] == [
+            (first_id, d, t) for d, t in kept]
+        second.subscribe('/static')
+        assert [(m.payload, m.log_time_ns) for m in
+                second.wait_for_messages('/static', count=3, timeout=10.0)] == kept
+        # A new static transform goes live to both, once.
+        assert wait_for(lambda: channel.subscribers == 2, timeout=10.0)
+        channel.log(b'new', 40)
+        assert [m.payload for m in second.wait_for_messages('/static', 4)][3:] == [b'new']
+        assert [m.payload for m in first.wait_for_messages('/static', 4)][3:] == [b'new']
+        # The same client subscribing again (a panel that mounts later) gets them all again.
+        first.unsubscribe(first_id)
+        again = first.subscribe('/static')
+        got = first.wait_for_messages('/static', count=8, timeout=10.0)
+        assert [(m.subscription_id, m.payload) for m in got[4:]] == [
+            (again, d) for d, _ in kept + [(b'new', 40)]]
+        assert len(second.messages('/static')) == 4, 'replayed to a subscription that had them'
 
 
 def test_removed_channel_is_unadvertised(server):
@@ -117,5 +198,3 @@ def test_latched_keeps_the_last_distinct_messages_in_order(messages, depth):
         last[data] = log_time
     assert channel.kept() == [(d, last[d]) for d in order[-depth:]]
     assert channel._channel.logged == messages   # every message is forwarded live, as is
-    assert channel.replay() == len(channel.kept())
-    assert channel._channel.logged[len(messages):] == channel.kept()
