@@ -7,18 +7,24 @@ nanoseconds, and answers ``lookup_transform(target, source, time_ns)`` with ``T_
 
 from kin_ros.tree.buffer import MAX_GRAPH_DEPTH, QUATERNION_NORM_TOLERANCE, TransformBuffer
 from kin_ros.tree.exceptions import (
+    BackwardExtrapolationException,
     ConnectivityException,
     ExtrapolationException,
+    ForwardExtrapolationException,
     InvalidArgumentException,
     LookupException,
+    NoDataForExtrapolationException,
     TimeoutException,
     TransformException,
 )
 from kin_ros.tree.introspection import FrameInfo
 from kin_ros.tree.stamped import StampedTransform
+from kin_ros.tree.waiting import Waiter
 
 __all__ = [
-    'ConnectivityException', 'ExtrapolationException', 'FrameInfo', 'InvalidArgumentException',
-    'LookupException', 'MAX_GRAPH_DEPTH', 'QUATERNION_NORM_TOLERANCE', 'StampedTransform',
-    'TimeoutException', 'TransformBuffer', 'TransformException',
+    'BackwardExtrapolationException', 'ConnectivityException', 'ExtrapolationException',
+    'ForwardExtrapolationException', 'FrameInfo', 'InvalidArgumentException',
+    'LookupException', 'MAX_GRAPH_DEPTH', 'NoDataForExtrapolationException',
+    'QUATERNION_NORM_TOLERANCE', 'StampedTransform', 'TimeoutException', 'TransformBuffer',
+    'TransformException', 'Waiter',
 ]

@@ -19,6 +19,7 @@ from kin_ros.geometry import Transform
 from kin_ros.tree import vectorised as vec
 from kin_ros.tree.cache import DynamicCache, StaticCache, format_stamp
 from kin_ros.tree.exceptions import (
+    BackwardExtrapolationException,
     ConnectivityException,
     ExtrapolationException,
     InvalidArgumentException,
@@ -27,13 +28,27 @@ from kin_ros.tree.exceptions import (
     TransformException,
 )
 from kin_ros.tree.introspection import FrameInfo
-from kin_ros.tree.pose_tuple import IDENTITY, Pose, compose, inverse_compose, rotation_matrix
+from kin_ros.tree.pose_tuple import (
+    IDENTITY,
+    Pose,
+    compose,
+    inverse_compose,
+    rotation_matrix,
+    tf2_sign,
+)
 from kin_ros.tree.stamped import StampedTransform
+from kin_ros.tree.waiting import DEADLINES, Waiter
 
 _log = logging.getLogger('kin_ros.tree')
 
-#: A quaternion whose norm is further than this from 1 is refused; closer, it is normalised.
-QUATERNION_NORM_TOLERANCE = 1e-3
+#: tf2's ``QUATERNION_NORMALIZATION_TOLERANCE``: a quaternion with ``|‖q‖² − 1|`` at or above
+#: this is refused, closer it is normalised. (tf2 Jazzy applies its check after its matrix
+#: round trip has normalised the quaternion, so it in fact accepts any non-zero one; kin_ros
+#: applies the check tf2's code states, to the quaternion as sent.)
+QUATERNION_NORM_TOLERANCE = 1e-2
+#: A blocking wait whose thread is the only one that could deliver transforms (see
+#: :meth:`TransformBuffer.add_feeder`) calls the feeders this often, seconds.
+FEED_PERIOD_S = 0.005
 #: Longest walk from a frame to its root before the tree is declared to contain a loop.
 MAX_GRAPH_DEPTH = 1000
 #: A stamp further than this ahead of the wall clock is refused (``TF_FUTURE_DATA``): it can
@@ -128,6 +143,8 @@ class TransformBuffer:
         #: Refused inserts by reason code (``'TF_OLD_DATA'``, ...), since creation.
         self.rejection_counts: dict[str, int] = {}
         self._warned: set[tuple[str, str]] = set()
+        self._async: list[Waiter] = []
+        self._feeders: list[Callable[[], bool]] = []
 
     # ------------------------------------------------------------------ inserting
     def set_transform(self, T_parent_child: Transform, parent: str, child: str, stamp_ns: int,
@@ -220,7 +237,7 @@ class TransformBuffer:
         n2 = qw * qw + qx * qx + qy * qy + qz * qz
         if n2 != 1.0:
             norm = sqrt(n2)
-            if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+            if not abs(n2 - 1.0) < QUATERNION_NORM_TOLERANCE:
                 what = 'a zero quaternion' if n2 == 0.0 else f'a quaternion of norm {norm:.6g}'
                 return self._reject(
                     f'TF_DENORMALIZED_QUATERNION: Ignoring transform for child_frame_id '
@@ -237,6 +254,8 @@ class TransformBuffer:
             fresh = cache is None
             if fresh:
                 cache = StaticCache() if static else DynamicCache(self.cache_time_ns)
+            elif not static and (pruned := cache.prune()):
+                self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
             if cache.static is not static:
                 kind, was = ('static', 'dynamic') if static else ('dynamic', 'static')
                 refused = (
@@ -269,6 +288,8 @@ class TransformBuffer:
             return self._reject(refused, child)
         if self._listeners:
             self._notify(parent, child, stamp_ns, static)
+        if self._async:
+            self._poll_waiters()
         return True
 
     def _reject(self, reason: str, child: object = '') -> bool:
@@ -400,7 +421,7 @@ class TransformBuffer:
                     raise self._unknown(f, f'{fn} argument {arg}')
             fs, _ = self._lookup_locked(fixed, source, source_time_ns)
             tf, t = self._lookup_locked(target, fixed, target_time_ns)
-        return StampedTransform._from_pose(compose(tf, fs), t, target, source)
+        return StampedTransform._from_pose(tf2_sign(compose(tf, fs)), t, target, source)
 
     def _lookup_locked(self, target: str, source: str, time_ns: int) -> tuple[Pose, int]:
         if target == source:
@@ -431,6 +452,92 @@ class TransformBuffer:
             return (False, str(exc)) if return_reason else False
         return (True, '') if return_reason else True
 
+    # ------------------------------------------------------------------ waiting
+    def add_waiter(self, check: Callable[[], bool], timeout_s: float | None = None,
+                   on_timeout: Callable[[], None] | None = None) -> Waiter:
+        """Call ``check()`` now and after every accepted insert until it returns True.
+
+        The inserting thread calls it, outside the buffer's lock (so it may look up). If
+        ``timeout_s`` seconds (monotonic) pass first, ``on_timeout()`` is called once instead,
+        from the deadline thread; None waits as long as it takes. Exactly one of the two ends
+        the waiter; ``waiter.cancel()`` ends it silently. A ``check`` that raises ends it
+        (logged). This is what futures of ``kin_ros.ros.Buffer`` are built on.
+        """
+        deadline = None if timeout_s is None else time.monotonic() + max(0.0, float(timeout_s))
+        waiter = Waiter(check, deadline, on_timeout, self)
+        # Registered before the first check, so an insert in between is not missed.
+        with self._lock:
+            self._async.append(waiter)
+        if waiter.poll():
+            self._discard(waiter)
+        elif deadline is not None:
+            DEADLINES.add(waiter)
+        return waiter
+
+    def _poll_waiters(self) -> None:
+        for waiter in list(self._async):
+            if waiter.poll():
+                self._discard(waiter)
+
+    def _discard(self, waiter: Waiter) -> None:
+        with self._lock:
+            try:
+                self._async.remove(waiter)
+            except ValueError:
+                pass
+
+    def add_feeder(self, feed: Callable[[], bool]) -> None:
+        """Let blocking waits deliver transforms themselves when no other thread would.
+
+        A blocking wait calls ``feed()`` before it sleeps; ``feed`` inserts whatever it has
+        pending and returns True if the waiting thread is the only one that could deliver
+        (e.g. the one thread of a single-threaded executor): the wait then calls it again
+        every :data:`FEED_PERIOD_S` instead of only sleeping until an insert.
+        """
+        self._feeders.append(feed)
+
+    def remove_feeder(self, feed: Callable[[], bool]) -> None:
+        """Stop calling ``feed`` (no error if it was not registered)."""
+        try:
+            self._feeders.remove(feed)
+        except ValueError:
+            pass
+
+    def wait_until(self, ready: Callable[[], bool], timeout_s: float | None = 1.0) -> bool:
+        """Block until ``ready()`` (called without the lock) is true; False after the timeout.
+
+        Sleeps on the buffer's condition, woken by inserts and clears, never polls (except
+        through feeders, see :meth:`add_feeder`). ``timeout_s``: None waits as long as it
+        takes, 0 checks once. Exceptions of ``ready`` propagate.
+        """
+        deadline = None if timeout_s is None else time.monotonic() + max(0.0, float(timeout_s))
+        while True:
+            seen = self._changes
+            if ready():
+                return True
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0.0:
+                return False
+            feeding = False
+            for feed in list(self._feeders):
+                try:
+                    feeding = bool(feed()) or feeding
+                except Exception:  # noqa: BLE001 - a feeder must not break the wait
+                    _log.exception('kin_ros.tree feeder %r raised', feed)
+            if self._changes != seen:
+                continue
+            sleep = remaining
+            if feeding:
+                sleep = FEED_PERIOD_S if remaining is None else min(remaining, FEED_PERIOD_S)
+            with self._lock:
+                if self._changes != seen:
+                    continue
+                self._waiters += 1
+                try:
+                    self._cond.wait(sleep)
+                finally:
+                    self._waiters -= 1
+
     def wait_for_transform(self, target: str, source: str, time_ns: int = 0,
                            timeout_s: float | None = 1.0) -> StampedTransform:
         """Block until the lookup succeeds and return it; wakes on inserts, never polls.
@@ -443,35 +550,60 @@ class TransformBuffer:
         target = _frame_arg(target, 'waitForTransform', 'target_frame')
         source = _frame_arg(source, 'waitForTransform', 'source_frame')
         time_ns = _time_arg(time_ns, 'wait_for_transform')
-        deadline = None if timeout_s is None else time.monotonic() + max(0.0, float(timeout_s))
-        with self._cond:
-            while True:
-                try:
-                    if target == source:
-                        return StampedTransform._from_pose(
-                            IDENTITY, time_ns or self._latest_stamp(target), target, source)
-                    caches, refs = self._caches, self._parent_refs
-                    for f, arg in ((target, 'target_frame'), (source, 'source_frame')):
-                        if f not in caches and f not in refs:
-                            raise self._unknown(f, f'waitForTransform argument {arg}')
-                    t = time_ns or self._latest_common_time(target, source)
-                    pose = self._resolve(target, source, t)
-                    return StampedTransform._from_pose(pose, t, target, source)
-                except TransformException as exc:
-                    reason = str(exc)
-                    if time_ns and isinstance(exc, ExtrapolationException):
-                        self._raise_if_expired(target, source, time_ns)
-                remaining = None if deadline is None else deadline - time.monotonic()
-                if remaining is not None and remaining <= 0.0:
-                    raise TimeoutException(
-                        f'Timed out after {timeout_s:g} s waiting for the transform from frame '
-                        f'[{source}] to frame [{target}] at time '
-                        f'{format_stamp(time_ns) if time_ns else "latest"}: {reason}')
-                self._waiters += 1
-                try:
-                    self._cond.wait(remaining)
-                finally:
-                    self._waiters -= 1
+        return self._wait_for(lambda: self.lookup_transform(target, source, time_ns),
+                              target, source, (time_ns,), timeout_s)
+
+    def wait_for_transform_full(self, target: str, target_time_ns: int, source: str,
+                                source_time_ns: int, fixed: str,
+                                timeout_s: float | None = 1.0) -> StampedTransform:
+        """Block until :meth:`lookup_transform_full` succeeds (as :meth:`wait_for_transform`)."""
+        target = _frame_arg(target, 'waitForTransform', 'target_frame')
+        source = _frame_arg(source, 'waitForTransform', 'source_frame')
+        fixed = _frame_arg(fixed, 'waitForTransform', 'fixed_frame')
+        target_time_ns = _time_arg(target_time_ns, 'wait_for_transform_full')
+        source_time_ns = _time_arg(source_time_ns, 'wait_for_transform_full')
+        return self._wait_for(
+            lambda: self.lookup_transform_full(target, target_time_ns, source, source_time_ns,
+                                               fixed),
+            target, source, (), timeout_s)
+
+    def _wait_for(self, lookup: Callable[[], StampedTransform], target: str, source: str,
+                  expiring: tuple[int, ...], timeout_s: float | None) -> StampedTransform:
+        box: dict[str, object] = {}
+
+        def ready() -> bool:
+            try:
+                box['result'] = lookup()
+                return True
+            except TransformException as exc:
+                box['reason'] = str(exc)
+                if expiring and expiring[0] and isinstance(exc, ExtrapolationException):
+                    with self._lock:
+                        self._raise_if_expired(target, source, expiring[0])
+                return False
+        if self.wait_until(ready, timeout_s):
+            return box['result']
+        when = format_stamp(expiring[0]) if expiring and expiring[0] else 'latest'
+        raise TimeoutException(
+            f'Timed out after {timeout_s:g} s waiting for the transform from frame '
+            f'[{source}] to frame [{target}] at time {when}: {box.get("reason", "")}')
+
+    def get_latest_common_time(self, target: str, source: str) -> int:
+        """Return the newest time every dynamic link between the frames holds (ns).
+
+        0 when the path is all static (tf2's ``getLatestCommonTime``; for ``target ==
+        source`` the frame's own newest stamp). Raises LookupException for an unknown frame,
+        ConnectivityException for frames of different trees.
+        """
+        target = _frame_arg(target, 'getLatestCommonTime', 'target_frame')
+        source = _frame_arg(source, 'getLatestCommonTime', 'source_frame')
+        with self._lock:
+            for f, arg in ((target, 'target_frame'), (source, 'source_frame')):
+                if f not in self._caches and f not in self._parent_refs:
+                    raise self._unknown(f, f'getLatestCommonTime argument {arg}')
+            if target == source:
+                return self._latest_stamp(target)
+            return self._latest_common_time(target, source)
 
     def _raise_if_expired(self, target: str, source: str, time_ns: int) -> None:
         try:
@@ -479,7 +611,7 @@ class TransformBuffer:
         except TransformException:
             return
         if latest and time_ns + self.cache_time_ns < latest:
-            raise ExtrapolationException(
+            raise BackwardExtrapolationException(
                 f'Lookup would require extrapolation into the past.  Requested time '
                 f'{format_stamp(time_ns)} but the latest data is at time {format_stamp(latest)} '
                 f'and the buffer keeps only {self.cache_time_ns * 1e-9:g} s'
@@ -611,7 +743,7 @@ class TransformBuffer:
                 raise self._loop()
             index[frame] = len(chain)
         else:
-            return _compose_chain(chain, len(chain))
+            return tf2_sign(_compose_chain(chain, len(chain)))
         frame = target
         acc = None
         depth = 0
@@ -619,11 +751,13 @@ class TransformBuffer:
             c = caches.get(frame)
             if c is None:
                 if miss is not None:
-                    raise ExtrapolationException(miss.miss_reason(t) + _suffix(source, target))
+                    cls, why = miss.miss(t)
+                    raise cls(why + _suffix(source, target))
                 raise self._connectivity(target, source)
             e = c.at(t)
             if e is None:
-                raise ExtrapolationException(c.miss_reason(t) + _suffix(source, target))
+                cls, why = c.miss(t)
+                raise cls(why + _suffix(source, target))
             acc = e[1] if acc is None else compose(e[1], acc)
             frame = e[0]
             depth += 1
@@ -631,8 +765,8 @@ class TransformBuffer:
                 raise self._loop()
         src = _compose_chain(chain, index[frame])
         if acc is None:
-            return src
-        return inverse_compose(acc, src)
+            return tf2_sign(src)
+        return tf2_sign(inverse_compose(acc, src))
 
     def _latest_path(self, target: str, source: str) -> tuple[list[str], list[str]]:
         """Return the child frames of the links on the path by the newest parents.
@@ -733,6 +867,7 @@ class TransformBuffer:
             out_q, out_t = vec.inverse_compose(tgt_q, tgt_t, src_q, src_t)
         else:
             out_q, out_t = np.array(src_q), np.array(src_t)
+        out_q = vec.tf2_sign(out_q)
         # Stamps the shared path cannot answer (extrapolation, re-parenting) go the scalar way,
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
@@ -774,7 +909,8 @@ class TransformBuffer:
                 return c.entries[-1][0]
             e = c.at(time_ns)
             if e is None:
-                raise ExtrapolationException(c.miss_reason(time_ns) + f' for frame [{frame}]')
+                cls, why = c.miss(time_ns)
+                raise cls(why + f' for frame [{frame}]')
             return e[0]
 
     def latest_stamp_ns(self, frame: str) -> int | None:

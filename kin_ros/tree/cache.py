@@ -7,6 +7,12 @@ can be re-parented over time. Stamps are integer nanoseconds. Samples are kept a
 
 from bisect import bisect_left
 
+from kin_ros.tree.exceptions import (
+    BackwardExtrapolationException,
+    ExtrapolationException,
+    ForwardExtrapolationException,
+    NoDataForExtrapolationException,
+)
 from kin_ros.tree.pose_tuple import Pose, interpolate
 
 Entry = tuple[str, Pose]
@@ -57,10 +63,42 @@ class DynamicCache:
                     f'{self.cache_time_ns * 1e-9:g} s')
         return None
 
-    def insert(self, stamp_ns: int, entry: Entry) -> tuple[str, ...]:
-        """Insert a sample (replacing one with the same stamp) and prune; return parents lost.
+    def prune(self) -> tuple[str, ...]:
+        """Drop samples older than the newest stamp minus the window; return parents lost.
 
-        The caller has checked :meth:`rejects` first.
+        tf2's ``TimeCache::pruneList``, which ``insertData`` runs first, before it refuses or
+        inserts: the window is relative to the newest stamp *before* the new sample, so a
+        sample prunes only at the next insert.
+        """
+        stamps = self.stamps
+        if not stamps:
+            return _NO_PARENTS
+        cutoff = stamps[-1] - self.cache_time_ns
+        if stamps[0] >= cutoff:
+            return _NO_PARENTS
+        k = bisect_left(stamps, cutoff)
+        dropped = self.entries[:k]
+        del stamps[:k]
+        del self.entries[:k]
+        self.version += 1
+        return self._forget(dropped)
+
+    def _forget(self, dropped: list[Entry]) -> tuple[str, ...]:
+        parents = self.parents
+        lost = []
+        for old_parent, _ in dropped:
+            n = parents[old_parent] - 1
+            if n:
+                parents[old_parent] = n
+            else:
+                del parents[old_parent]
+                lost.append(old_parent)
+        return tuple(lost)
+
+    def insert(self, stamp_ns: int, entry: Entry) -> tuple[str, ...]:
+        """Insert a sample (replacing one at the same stamp); return parents lost.
+
+        The caller has run :meth:`prune` and checked :meth:`rejects` first.
         """
         stamps = self.stamps
         entries = self.entries
@@ -71,31 +109,15 @@ class DynamicCache:
         if not stamps or stamp_ns > stamps[-1]:
             stamps.append(stamp_ns)
             entries.append(entry)
-            cutoff = stamp_ns - self.cache_time_ns
-            if stamps[0] >= cutoff:
-                return _NO_PARENTS
-            k = bisect_left(stamps, cutoff)
-            dropped = entries[:k]
-            del stamps[:k]
-            del entries[:k]
-        else:
-            i = bisect_left(stamps, stamp_ns)
-            if stamps[i] == stamp_ns:
-                dropped = [entries[i]]
-                entries[i] = entry
-            else:
-                stamps.insert(i, stamp_ns)
-                entries.insert(i, entry)
-                return _NO_PARENTS
-        lost = []
-        for old_parent, _ in dropped:
-            n = parents[old_parent] - 1
-            if n:
-                parents[old_parent] = n
-            else:
-                del parents[old_parent]
-                lost.append(old_parent)
-        return tuple(lost)
+            return _NO_PARENTS
+        i = bisect_left(stamps, stamp_ns)
+        if stamps[i] == stamp_ns:
+            old = entries[i]
+            entries[i] = entry
+            return self._forget([old])
+        stamps.insert(i, stamp_ns)
+        entries.insert(i, entry)
+        return _NO_PARENTS
 
     def at(self, t: int) -> Entry | None:
         """Return ``(parent, T_parent_child)`` at time ``t`` (ns), or None to extrapolate.
@@ -122,15 +144,26 @@ class DynamicCache:
 
     def miss_reason(self, t: int) -> str:
         """Explain, in tf2's words, why :meth:`at` returned None for time ``t``."""
+        return self.miss(t)[1]
+
+    def miss(self, t: int) -> tuple[type[ExtrapolationException], str]:
+        """Return tf2's exception class and message for a time :meth:`at` cannot answer.
+
+        One sample at another time: NoData; after the newest: Forward; before the oldest:
+        Backward (tf2 Jazzy's ``TimeCache::findClosest``).
+        """
         stamps = self.stamps
         if len(stamps) == 1:
-            return (f'Lookup would require extrapolation at time {format_stamp(t)}, but only '
-                    f'time {format_stamp(stamps[0])} is in the buffer')
+            return NoDataForExtrapolationException, (
+                f'Lookup would require extrapolation at time {format_stamp(t)}, but only '
+                f'time {format_stamp(stamps[0])} is in the buffer')
         if t > stamps[-1]:
-            return (f'Lookup would require extrapolation into the future.  Requested time '
-                    f'{format_stamp(t)} but the latest data is at time {format_stamp(stamps[-1])}')
-        return (f'Lookup would require extrapolation into the past.  Requested time '
-                f'{format_stamp(t)} but the earliest data is at time {format_stamp(stamps[0])}')
+            return ForwardExtrapolationException, (
+                f'Lookup would require extrapolation into the future.  Requested time '
+                f'{format_stamp(t)} but the latest data is at time {format_stamp(stamps[-1])}')
+        return BackwardExtrapolationException, (
+            f'Lookup would require extrapolation into the past.  Requested time '
+            f'{format_stamp(t)} but the earliest data is at time {format_stamp(stamps[0])}')
 
 
 class StaticCache:
@@ -166,6 +199,10 @@ class StaticCache:
         """Accept any stamp: a re-published static transform replaces the old one."""
         return None
 
+    def prune(self) -> tuple[str, ...]:
+        """Nothing to prune: the one sample holds at all times."""
+        return _NO_PARENTS
+
     def insert(self, stamp_ns: int, entry: Entry) -> tuple[str, ...]:
         """Replace the sample; return the parent lost if it changed."""
         old = self._entry
@@ -184,4 +221,8 @@ class StaticCache:
 
     def miss_reason(self, t: int) -> str:
         """Never used: a static cache always answers."""
-        return 'static transform has no data'
+        return self.miss(t)[1]
+
+    def miss(self, t: int) -> tuple[type[ExtrapolationException], str]:
+        """Never used: a static cache always answers."""
+        return NoDataForExtrapolationException, 'static transform has no data'

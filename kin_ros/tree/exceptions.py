@@ -22,6 +22,18 @@ class ExtrapolationException(TransformException):
     """The requested time lies outside the data held for a link on the path."""
 
 
+class ForwardExtrapolationException(ExtrapolationException):
+    """The requested time is after the newest sample of a link (tf2's code 4)."""
+
+
+class BackwardExtrapolationException(ExtrapolationException):
+    """The requested time is before the oldest sample of a link (tf2's code 5)."""
+
+
+class NoDataForExtrapolationException(ExtrapolationException):
+    """A link holds a single sample at another time, or none at all (tf2's code 6)."""
+
+
 class InvalidArgumentException(TransformException):
     """An argument is malformed: an empty frame id, a negative or non-integer time."""
 
@@ -31,6 +43,7 @@ class TimeoutException(TransformException):
 
 
 __all__ = [
-    'ConnectivityException', 'ExtrapolationException', 'InvalidArgumentException',
-    'LookupException', 'TimeoutException', 'TransformException',
+    'BackwardExtrapolationException', 'ConnectivityException', 'ExtrapolationException',
+    'ForwardExtrapolationException', 'InvalidArgumentException', 'LookupException',
+    'NoDataForExtrapolationException', 'TimeoutException', 'TransformException',
 ]

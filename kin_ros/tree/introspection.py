@@ -47,22 +47,26 @@ def _quote(s: str) -> str:
 
 
 def frames_as_yaml(infos: dict[str, FrameInfo], current_time_ns: int = 0) -> str:
-    """Format frame facts as tf2's ``allFramesAsYAML`` does (valid YAML; ``[]`` when empty)."""
+    """Format frame facts exactly as tf2's ``allFramesAsYAML`` does (``[]`` when empty).
+
+    As tf2, a static frame shows ``rate: 10000.000`` (one sample over tf2's 100 us floor) and
+    stamps ``0.000000``; ``transform_delay`` (seconds) only with ``current_time_ns``.
+    """
     if not infos:
         return '[]'
     lines = []
     for f, i in infos.items():
-        lines.append(f'{_quote(f)}:')
+        latest, oldest = (0, 0) if i.static else (i.latest_stamp_ns, i.oldest_stamp_ns)
+        rate = 1e9 / 100_000 if i.static else i.rate_hz
+        lines.append(f'{f}: ')
         lines.append(f'  parent: {_quote(i.parent)}')
         lines.append(f'  broadcaster: {_quote(i.authority or NO_AUTHORITY)}')
-        lines.append(f'  rate: {i.rate_hz:.3f}')
-        lines.append(f'  most_recent_transform: {format_stamp(i.latest_stamp_ns)}')
-        lines.append(f'  oldest_transform: {format_stamp(i.oldest_stamp_ns)}')
+        lines.append(f'  rate: {rate:.3f}')
+        lines.append(f'  most_recent_transform: {format_stamp(latest)}')
+        lines.append(f'  oldest_transform: {format_stamp(oldest)}')
         if current_time_ns:
-            lines.append(
-                f'  transform_delay: {(current_time_ns - i.latest_stamp_ns) * 1e-9:.3f}')
-        lines.append(f'  buffer_length: {i.buffer_length_s:.3f}')
-        lines.append(f'  static: {"true" if i.static else "false"}')
+            lines.append(f'  transform_delay: {(current_time_ns - latest) * 1e-9:.3f}')
+        lines.append(f'  buffer_length: {(latest - oldest) * 1e-9:.3f}')
     return '\n'.join(lines) + '\n'
 
 

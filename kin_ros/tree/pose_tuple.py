@@ -100,6 +100,29 @@ def interpolate(a: Pose, b: Pose, ratio: float) -> Pose:
             atx + ratio * (btx - atx), aty + ratio * (bty - aty), atz + ratio * (btz - atz))
 
 
+def tf2_sign(p: Pose) -> Pose:
+    """Return ``p`` with its quaternion's sign chosen as tf2 returns it (same rotation).
+
+    tf2 keeps a looked-up rotation as a 3x3 matrix and converts it back with Shepperd's method:
+    when the trace is positive ``w`` comes out positive, otherwise the component of the largest
+    diagonal element (x, y or z, first one on ties) does. The diagonal is computed as tf2's
+    ``Matrix3x3::setRotation`` computes it, so the branch is tf2's also at its boundaries.
+    """
+    w, x, y, z = p[0], p[1], p[2], p[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    xx, yy, zz = x * (x * s), y * (y * s), z * (z * s)
+    m00, m11, m22 = 1.0 - (yy + zz), 1.0 - (xx + zz), 1.0 - (xx + yy)
+    if m00 + m11 + m22 > 0.0:
+        key = w
+    elif m00 < m11:
+        key = z if m11 < m22 else y
+    else:
+        key = z if m00 < m22 else x
+    if key < 0.0:
+        return (-w, -x, -y, -z, p[4], p[5], p[6])
+    return p
+
+
 def rotation_matrix(q: tuple[float, float, float, float]) -> list[list[float]]:
     """Return the 3x3 rotation matrix (row-major nested lists) of a unit quaternion ``wxyz``."""
     w, x, y, z = q

@@ -61,3 +61,14 @@ def interpolate(q0: np.ndarray, t0: np.ndarray, q1: np.ndarray, t1: np.ndarray,
     if lin.any():
         q[lin] /= np.linalg.norm(q[lin], axis=1)[:, None]
     return q, t0 + r[:, None] * (t1 - t0)
+
+
+def tf2_sign(q: np.ndarray) -> np.ndarray:
+    """Flip rows of ``q`` ``(N, 4)`` wxyz to the sign tf2 returns (see ``pose_tuple.tf2_sign``)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    xx, yy, zz = x * (x * s), y * (y * s), z * (z * s)
+    m00, m11, m22 = 1.0 - (yy + zz), 1.0 - (xx + zz), 1.0 - (xx + yy)
+    key = np.where(m00 < m11, np.where(m11 < m22, z, y), np.where(m00 < m22, z, x))
+    key = np.where(m00 + m11 + m22 > 0.0, w, key)
+    return np.where((key < 0.0)[:, None], -q, q)

@@ -7,8 +7,8 @@ import pytest
 
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.tree import (
+    BackwardExtrapolationException,
     ConnectivityException,
-    ExtrapolationException,
     InvalidArgumentException,
     TransformBuffer,
 )
@@ -46,8 +46,9 @@ def buf():
     ((math.nan, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
     ((1, 0, -math.inf, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
     ((0, 0, 0, 0, 1, 2, 3), 'odom', 'x', 5 * S, 'zero quaternion'),
-    ((1.0011, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_DENORMALIZED_QUATERNION'),
-    ((0.0, 0.0, 0.0, 0.9985, 0, 0, 0), 'odom', 'x', 5 * S, 'norm 0.9985'),
+    # tf2's tolerance: |‖q‖² − 1| < 1e-2 (a norm of 1.005 is just outside).
+    ((1.0051, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_DENORMALIZED_QUATERNION'),
+    ((0.0, 0.0, 0.0, 0.9949, 0, 0, 0), 'odom', 'x', 5 * S, 'norm 0.9949'),
     ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', -1, 'TF_BAD_STAMP'),
     ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', 1.5e9, 'TF_BAD_INPUT'),
     ((1, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_BAD_INPUT'),
@@ -104,7 +105,7 @@ def test_dynamic_to_static_switch_is_refused_too(buf):
 
 def test_quaternion_close_to_unit_is_normalised():
     buf = TransformBuffer()
-    s = 1.0009  # norm off by 0.9e-3 < 1e-3: accepted and normalised
+    s = 1.0049  # norm² off by 0.0098 < 1e-2 (tf2's tolerance): accepted and normalised
     c, sn = math.cos(0.3), math.sin(0.3)
     assert buf.set_transform_tuple((c * s, 0, 0, sn * s, 1, 2, 3), 'a', 'b', S)
     q = buf.lookup_transform('a', 'b', S).rotation_wxyz
@@ -126,11 +127,14 @@ def test_prune_keeps_the_window_behind_the_newest_stamp_and_refuses_older(caplog
     for k in range(0, 31):  # 0 .. 30 s at 1 Hz
         assert buf.set_transform(tf(float(k)), 'odom', 'base_link', k * S)
     info = buf.frame_info('base_link')
-    # tf2 keeps samples with stamp >= newest - window: 20 .. 30 s.
-    assert (info.oldest_stamp_ns, info.latest_stamp_ns, info.samples) == (20 * S, 30 * S, 11)
-    with pytest.raises(ExtrapolationException, match='into the past.  Requested time 19.500000 '
-                       'but the earliest data is at time 20.000000'):
-        buf.lookup_transform('odom', 'base_link', 19 * S + S // 2)
+    # tf2 prunes before it inserts, relative to the newest stamp before the insert: the
+    # insert at 30 s pruned what was older than 29 - 10 s, so 19 .. 30 s remain.
+    assert (info.oldest_stamp_ns, info.latest_stamp_ns, info.samples) == (19 * S, 30 * S, 12)
+    assert buf.lookup_transform('odom', 'base_link', 19 * S + S // 2).translation_xyz == (
+        19.5, 0.0, 0.0)
+    with pytest.raises(BackwardExtrapolationException, match='into the past.  Requested time '
+                       '18.500000 but the earliest data is at time 19.000000'):
+        buf.lookup_transform('odom', 'base_link', 18 * S + S // 2)
     # Older than the window behind the newest stamp: refused with a logged reason.
     with caplog.at_level(logging.WARNING, logger='kin_ros.tree'):
         assert not buf.set_transform(tf(), 'odom', 'base_link', 19 * S, authority='late_pub')
@@ -209,7 +213,11 @@ def test_cycles_are_refused_including_through_older_parents():
     small = TransformBuffer(cache_time_ns=S)
     assert small.set_transform(tf(), 'a', 'b', 1 * S)
     assert small.set_transform(tf(), 'x', 'b', 3 * S)
-    assert small.frame_info('b').samples == 1
+    # tf2 prunes before an insert: the 1 s sample goes at the next insert (cutoff 3 - 1 s).
+    assert small.frame_info('b').samples == 2
+    assert not small.set_transform(tf(), 'b', 'a', 3 * S)
+    assert small.set_transform(tf(), 'x', 'b', 3 * S + S // 2)
+    assert small.frame_info('b').samples == 2 and small.parent_of('b', 3 * S) == 'x'
     assert small.set_transform(tf(), 'b', 'a', 3 * S)
     assert small.lookup_transform('x', 'a', 3 * S).translation_xyz == (0.0, 0.0, 0.0)
 

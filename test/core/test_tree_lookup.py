@@ -9,6 +9,7 @@ import yaml
 
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.tree import (
+    BackwardExtrapolationException,
     ConnectivityException,
     ExtrapolationException,
     LookupException,
@@ -229,12 +230,13 @@ def test_time_zero_with_a_stale_link():
     buf.set_transform(tf(5.0), 'map', 'odom', 5 * S)
     for k in range(80, 101):  # odometry still running, 80..100 s
         buf.set_transform(tf(k * 0.1), 'odom', 'base_link', k * S)
-    # Latest common time is 5 s, where odom -> base_link has no data any more.
-    with pytest.raises(ExtrapolationException) as err:
+    # Latest common time is 5 s, where odom -> base_link has no data any more (89 s is the
+    # oldest: tf2 pruned relative to 99 s before inserting 100 s).
+    with pytest.raises(BackwardExtrapolationException) as err:
         buf.lookup_transform('map', 'base_link')
     assert str(err.value) == (
         'Lookup would require extrapolation into the past.  Requested time 5.000000 but the '
-        'earliest data is at time 90.000000, when looking up transform from frame [base_link] '
+        'earliest data is at time 89.000000, when looking up transform from frame [base_link] '
         'to frame [map]')
     # Each link alone is fine at time 0, and the fresh one says so in its stamp.
     assert buf.lookup_transform('odom', 'base_link').stamp_ns == 100 * S
@@ -333,13 +335,16 @@ def test_lookup_transforms_equals_lookup_transform_per_stamp():
 # ------------------------------------------------------------------ introspection
 def test_yaml_string_dot_and_frame_info():
     buf, _, _ = robots_tree()
-    doc = yaml.safe_load(buf.all_frames_as_yaml(current_time_ns=13 * S))
+    text = buf.all_frames_as_yaml(current_time_ns=13 * S)
+    doc = yaml.safe_load(text)
     assert set(doc) == set('BCDEFG')
     assert doc['B'] == {'parent': 'A', 'broadcaster': 'sim_B', 'rate': 1.0,
                         'most_recent_transform': 12.0, 'oldest_transform': 10.0,
-                        'transform_delay': 1.0, 'buffer_length': 2.0, 'static': False}
-    assert doc['C']['parent'] == 'B' and doc['C']['static'] is True
-    assert doc['C']['broadcaster'] == 'no recorded authority'
+                        'transform_delay': 1.0, 'buffer_length': 2.0}
+    # tf2's text, byte for byte: a static frame has rate 10000.000 and stamps 0.
+    assert ("C: \n  parent: 'B'\n  broadcaster: 'no recorded authority'\n  rate: 10000.000\n"
+            '  most_recent_transform: 0.000000\n  oldest_transform: 0.000000\n'
+            '  transform_delay: 13.000\n  buffer_length: 0.000\n') in text
     assert TransformBuffer().all_frames_as_yaml() == '[]'
     text = buf.all_frames_as_string()
     assert 'Frame E exists with parent D.\n' in text and text.count('\n') == 6

@@ -120,7 +120,8 @@ def test_concurrent_inserts_and_lookups_are_never_torn_or_wrong():
     assert checked[0] >= 300 and during[0] >= 50
     info = buf.frame_info('base_link')
     assert info.latest_stamp_ns == (n_stamps - 1) * step
-    assert info.samples == 2 * S // step + 1  # pruned to the 2 s window
+    # Pruned to the 2 s window behind the stamp before the newest (tf2 prunes, then inserts).
+    assert info.samples == 2 * S // step + 2
 
 
 def start_waiter(buf, *args, **kwargs):
@@ -174,7 +175,7 @@ def test_wait_for_transform_times_out_with_the_reason():
     assert msg.startswith('Timed out after 0.05 s waiting for the transform from frame '
                           '[base_link] to frame [odom] at time 5.000000')
     assert 'extrapolation into the future' in msg
-    with pytest.raises(TimeoutException, match='"nowhere" passed to waitForTransform'):
+    with pytest.raises(TimeoutException, match='"nowhere" passed to lookupTransform'):
         buf.wait_for_transform('nowhere', 'odom', timeout_s=0.0)
     assert buf.wait_for_transform('odom', 'base_link', timeout_s=0.0).stamp_ns == 2 * S
 
