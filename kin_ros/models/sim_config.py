@@ -5,7 +5,7 @@ bounds, choices, unit and meaning. From these specs follow the ROS parameter des
 (``kin_ros.nodes.sim_base``), the validation of every value at start-up and at run time
 (``ParamSpec.check``, used by the config dataclasses below) and the parameter tables of
 ``docs/simulators.md`` (``markdown_table``; ``test/core/test_models_sim_config.py`` checks the
-file against it). Print the tables with ``python -m kin_ros.models.sim_config``.
+file against it; ``docs_text()`` returns the three tables with the markers around them).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from kin_ros.models.limits import SpeedLimits
 __all__ = [
     'ParamSpec', 'COMMON_PARAMETERS', 'DIFF_DRIVE_PARAMETERS', 'ACKERMANN_PARAMETERS',
     'LIMIT_FIELDS', 'CMD_MODES', 'MotionConfig', 'SteeringConfig', 'CommonConfig',
-    'frame_prefix', 'markdown_table', 'spec_table',
+    'frame_prefix', 'markdown_table', 'spec_table', 'DOCS_TABLES', 'docs_block', 'docs_text',
 ]
 
 NAN = math.nan
@@ -132,7 +132,9 @@ class ParamSpec:
         if self.choices:
             return '; '.join(self.choices)
         parts = []
-        if self.low is not None:
+        if self.low is not None and isinstance(self.default, int):
+            parts.append(f'[{self.low}, {self.high}]')
+        elif self.low is not None:
             parts.append(f'[{self.low:g}, {self.high:g}]')
         if _RULES[self.rule]:
             parts.append(_RULES[self.rule])
@@ -181,7 +183,7 @@ COMMON_PARAMETERS: tuple[ParamSpec, ...] = (
               'no command came for this long; 0 disables', 0.0, 3600.0, unit='s'),
     ParamSpec('use_stamped_vel', False, 'subscribe geometry_msgs/TwistStamped instead of '
               'Twist', read_only=True),
-    ParamSpec('enable_odom_tf', True, 'broadcast odom -> base_link on the transform topic'),
+    ParamSpec('enable_odom_tf', True, 'broadcast odom -> base_link on /tf'),
     ParamSpec('odom_frame_id', 'odom', 'odometry frame (before the prefix)', read_only=True),
     ParamSpec('base_frame_id', 'base_link', 'robot body frame (before the prefix)',
               read_only=True),
@@ -374,11 +376,19 @@ class CommonConfig:
             publish_markers=v['publish_markers'], motion=motion)
 
 
-if __name__ == '__main__':
-    for title, specs in (('both simulators', COMMON_PARAMETERS),
-                         ('diff_drive_sim', DIFF_DRIVE_PARAMETERS),
-                         ('ackermann_sim', ACKERMANN_PARAMETERS)):
-        print(f'<!-- parameters: {title} -->')
-        print(markdown_table(specs))
-        print('<!-- end of parameters -->')
-        print()
+#: The tables of ``docs/simulators.md``: the title in their opening marker, the specs.
+DOCS_TABLES: tuple[tuple[str, tuple[ParamSpec, ...]], ...] = (
+    ('both simulators', COMMON_PARAMETERS),
+    ('diff_drive_sim', DIFF_DRIVE_PARAMETERS),
+    ('ackermann_sim', ACKERMANN_PARAMETERS),
+)
+
+
+def docs_block(title: str, specs: Sequence[ParamSpec]) -> str:
+    """Return one docs table between its markers ``<!-- parameters: title -->``..."""
+    return f'<!-- parameters: {title} -->\n{markdown_table(specs)}\n<!-- end of parameters -->'
+
+
+def docs_text() -> str:
+    """Return every docs table with its markers (paste into ``docs/simulators.md``)."""
+    return '\n\n'.join(docs_block(title, specs) for title, specs in DOCS_TABLES)

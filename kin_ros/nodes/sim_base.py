@@ -224,6 +224,11 @@ class VehicleSim(Node):
         """Return the simulator's current state."""
         return self.sim.state
 
+    @property
+    def model(self) -> Any:
+        """Return the simulator's kinematic model (``DiffDrive``, ``Ackermann``...)."""
+        return self.sim.model
+
     # Callbacks.
     def _poll_commands(self) -> None:
         """Take the queued ``cmd_vel`` messages (oldest first); the last valid one wins."""

@@ -3,7 +3,6 @@
 import math
 import textwrap
 
-from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry, Path
 import pytest
 import rclpy
@@ -13,7 +12,6 @@ from visualization_msgs.msg import MarkerArray
 from kin_ros.models import Ackermann
 from kin_ros.nodes.bringup import create_nodes, load_config
 from kin_ros.paths import config_path
-from kin_ros.ros.qos import tf_qos, tf_static_qos
 
 from conftest import wait_for
 from procs import executable
@@ -57,8 +55,7 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
     car = probe.collect(Odometry, '/car1/odom')
     path = probe.collect(Path, '/robot1/path')
     markers = probe.collect(MarkerArray, '/car1/markers')
-    tfs, statics = [], []
-    probe.node.create_subscription(TransformStamped, '/kin/tf', tfs.append, tf_qos())
+    tfs = probe.collect_transforms('/tf')
     config = tmp_path / 'bringup.yaml'
     config.write_text(BRINGUP)
     proc = spawn([executable('bringup'), str(config)])
@@ -74,12 +71,11 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
     for m in list(robot):
         x, y, _ = pose_of(m)
         assert math.hypot(x - 1.0, y - 0.5) == pytest.approx(0.5, abs=1e-9)
-    # Both transforms share /kin/tf, told apart by their prefixed frames.
+    # Both transforms share /tf, told apart by their prefixed frames.
     assert wait_for(lambda: {t.child_frame_id for t in list(tfs)} >= {'robot1/base_link',
                                                                        'car1/base_link'})
     # Static transforms are latched: a subscriber joining now still receives them.
-    probe.node.create_subscription(TransformStamped, '/kin/tf_static', statics.append,
-                                   tf_static_qos())
+    statics = probe.collect_transforms('/tf_static', latched=True)
     assert wait_for(lambda: len(statics) >= 2, timeout=20)
     by_child = {t.child_frame_id: t for t in statics}
     assert by_child['robot1/odom'].header.frame_id == 'world'
@@ -123,7 +119,7 @@ def test_shipped_two_robot_config_creates_its_nodes():
             sim = next(n for n in nodes if n.get_fully_qualified_name() == '/robot1/sim')
             assert sim.config.odom_frame == 'robot1/odom'
             assert sim.model.wheel_radius == 0.05 and sim.model.wheel_separation == 0.15
-            assert sim.config.linear.max_velocity == 0.5
+            assert sim.config.motion.linear.max_velocity == 0.5
             static = next(n for n in nodes if n.get_name() == 'world_frames')
             assert {(s.parent, s.child) for s in static.specs} == {
                 ('world', 'robot1/odom'), ('world', 'car1/odom'),
