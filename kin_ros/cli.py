@@ -1,4 +1,4 @@
-"""The ``kin_ros`` command: ``kin_ros bag info|plot|recover|export-tf2 ...``.
+"""The ``kin_ros`` command: ``kin_ros bag ...``, ``kin_ros topic|node|param ...``.
 
 Each command group registers itself in ``COMMANDS`` with a function that adds its argparse
 sub-parser; a handler returns the exit status. Errors about files (``BagError``) print one line
@@ -13,6 +13,9 @@ import sys
 from typing import Callable, Sequence
 
 from kin_ros.bag.errors import BagError
+from kin_ros.commands import add_node_parser, add_param_parser, add_topic_parser
+from kin_ros.commands.common import CommandError
+from kin_ros.interfaces import InterfaceError
 
 
 def _human_size(n: float) -> str:
@@ -41,7 +44,7 @@ def format_info(path: str) -> str:
     lines += [
         f'{"Bag size:":<19}{_human_size(s.size_bytes)}',
         f'{"Storage id:":<19}mcap',
-        f'{"ROS Distro:":<19}{meta.get("ros_distro", "unknown")}',
+        f'{"ROS Distro:":<19}{meta.get("ros_distro") or s.ros_distro or "unknown"}',
         f'{"Duration:":<19}{s.duration_ns / 1e9:.9f}s',
         f'{"Start:":<19}{_stamp(s.start_ns)}',
         f'{"End:":<19}{_stamp(s.end_ns)}',
@@ -55,7 +58,8 @@ def format_info(path: str) -> str:
     for i, t in enumerate(topics):
         lead = 'Topic information:' if i == 0 else ''
         lines.append(f'{lead:<19}Topic: {t.name} | Type: {t.type} | Count: {t.count} | '
-                     f'Rate: {t.rate_hz:.2f} Hz | Serialization Format: cdr')
+                     f'Rate: {t.rate_hz:.2f} Hz | Serialization Format: '
+                     f'{t.serialization_format}')
     if not topics:
         lines.append(f'{"Topic information:":<19}(none)')
     return '\n'.join(lines)
@@ -123,6 +127,9 @@ def add_bag_parser(sub: argparse._SubParsersAction) -> None:
 #: Command groups of ``kin_ros``: name -> function adding its sub-parser.
 COMMANDS: dict[str, Callable[[argparse._SubParsersAction], None]] = {
     'bag': add_bag_parser,
+    'topic': add_topic_parser,
+    'node': add_node_parser,
+    'param': add_param_parser,
 }
 
 
@@ -135,14 +142,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warnings(command: str) -> None:
+    """Print warnings (a damaged file read in part) as one line each on stderr."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        print(f'kin_ros {command}: warning: {message}', file=sys.stderr)
+    warnings.showwarning = show
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Run ``kin_ros``; return (and exit with) the status."""
     ns = build_parser().parse_args(sys.argv[1:] if args is None else list(args))
+    if args is None:
+        _one_line_warnings(ns.command)
     try:
         status = ns.handler(ns)
-    except BagError as err:
+    except (BagError, CommandError, InterfaceError) as err:
         print(f'kin_ros {ns.command}: {err}', file=sys.stderr)
         status = 1
+    except KeyboardInterrupt:
+        status = 2   # signal.SIGINT, as ros2cli ends on Ctrl-C
     except BrokenPipeError:
         status = 0
     if args is None:

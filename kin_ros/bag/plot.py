@@ -84,9 +84,12 @@ def plot_trajectories(path: str | os.PathLike, output: str | os.PathLike = 'traj
     buffer = buffer_from_bag(path)
     common = _common_frame(buffer, sorted(set(frames.values()))) if len(
         set(frames.values())) > 1 else None
+    paths = {topic: trajectory(path, topic) for topic in topics}
+    if not any(len(traj.t) for traj in paths.values()):
+        raise BagError(f'no odometry message of {", ".join(topics)} could be read: nothing to '
+                       'plot', path)
     fig, ax = plt.subplots(figsize=(8, 8))
-    for topic in topics:
-        traj = trajectory(path, topic)
+    for topic, traj in paths.items():
         if len(traj.t) == 0:
             continue
         x, y, yaw = traj.x, traj.y, traj.yaw

@@ -1,62 +1,61 @@
-"""Read recordings: messages as real ROS message objects, summaries, truncated files.
+"""Read recordings: messages as real ROS message objects, summaries, damaged files.
 
 ``read_messages(path, topics=None)`` yields ``(topic, message, log_time_ns)`` in log-time order
 per file (files of a split bag in order). ``path`` is a ``.mcap`` file or a rosbag2 bag
 directory (its ``metadata.yaml`` lists the files; without one, every ``*.mcap`` in it, sorted).
 
-Complete files are read through their chunk indexes (``mcap``'s seeking reader). A file without
-a footer or summary (the recorder was killed, the disk filled) is scanned record by record up to
-the last complete record: every complete chunk is read, and a ``BagWarning`` says how much was
-left. ``kin_ros bag recover`` rewrites such a file as a valid one.
+Files are parsed by ``kin_ros.bag.mcapfile``, which checks every record: a complete file is
+read through its summary (chunk indexes); a file without a usable summary (the recorder was
+killed, the disk filled, bytes were damaged) is scanned, and past damage the scan finds the
+next intact chunk. A chunk whose CRC (when written) or content does not check out is skipped
+whole. Whatever was lost is said once per file in a ``BagWarning``;
+``kin_ros bag recover`` rewrites such a file as a valid one with every intact chunk.
 
-Messages decode with the installed message classes (``rclpy.serialization``); a type that is not
-installed decodes from the schema text in the file (``mcap_ros2``). Files that are not MCAP,
-lack the ``ros2`` profile, or carry a schema that neither can decode raise one ``BagError``.
+Channels decode lazily, each on its own (``kin_ros.bag.decode``): installed message classes
+first, then the definition in the file. A channel that cannot be decoded is skipped with one
+``BagWarning`` naming it; the others are read. Anything wrong with a file as a whole (not
+MCAP, no ``ros2`` profile, a sqlite3 bag, a damaged header) is one ``BagError``.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass, field
-import importlib
-import io
+import heapq
 import os
 from pathlib import Path
-import struct
 from typing import Any, Callable, Iterable, Iterator
 import warnings
 
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
-from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
-from mcap.records import (
-    Channel,
-    Chunk,
-    ChunkIndex,
-    Footer,
-    Header,
-    Message,
-    MessageIndex,
-    Metadata,
-    Schema,
-    Statistics,
-)
-from mcap.stream_reader import MAGIC_SIZE, breakup_chunk
+import yaml
 
+from kin_ros.bag.decode import Undecodable, decoder_for, message_class, type_of
 from kin_ros.bag.errors import BagError
+from kin_ros.bag.mcapfile import (
+    Channel,
+    ChunkDamaged,
+    Layout,
+    McapFile,
+    Message,
+    Schema,
+)
 from kin_ros.bag.metadata import read_metadata_yaml, validate
 from kin_ros.bag.qos_yaml import parse_qos_profiles
-from kin_ros.bag.schema import MESSAGE_ENCODING, PROFILE, SCHEMA_ENCODING, split_type_name
+from kin_ros.bag.schema import PROFILE
 
-MAGIC = b'\x89MCAP0\r\n'
-_RECORD_HEAD = struct.Struct('<BQ')
+__all__ = ['BagSummary', 'BagWarning', 'TopicSummary', 'bag_files', 'iter_records',
+           'message_class', 'read_messages', 'summary']
+
+_SQLITE_HINT = ('a sqlite3 (.db3) rosbag2 bag, not MCAP: kin_ros reads MCAP only; convert it on '
+                'a full ROS 2 install with `ros2 bag convert -i BAG -o out.yaml` (out.yaml: '
+                '`output_bags: [{uri: BAG_mcap, storage_id: mcap}]`)')
 
 
 class BagWarning(UserWarning):
-    """A recording was read only in part (truncated, unfinished) or without its index."""
+    """A recording was read only in part (truncated, damaged, a channel not decodable)."""
 
 
-# -- files -------------------------------------------------------------------------------------
+# -- files --
 def bag_files(path: str | os.PathLike) -> list[Path]:
     """Return the .mcap files of a recording (a file, or a bag directory) in order."""
     path = Path(path)
@@ -67,6 +66,8 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
     meta_path = path / 'metadata.yaml'
     if meta_path.exists():
         meta = read_metadata_yaml(meta_path)
+        if meta.get('storage_identifier') == 'sqlite3':
+            raise BagError(f'this is {_SQLITE_HINT}', path)
         names = meta.get('relative_file_paths') or [f['path'] for f in meta.get('files', [])]
         files = [path / Path(n).name for n in names]
         missing = [f for f in files if not f.exists()]
@@ -76,6 +77,8 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
         return files
     files = sorted(path.glob('*.mcap'), key=_split_index)
     if not files:
+        if any(path.glob('*.db3')):
+            raise BagError(f'this is {_SQLITE_HINT}', path)
         raise BagError('directory holds no .mcap file and no metadata.yaml: not a bag', path)
     return files
 
@@ -85,205 +88,209 @@ def _split_index(p: Path) -> tuple[str, int]:
     return (stem, int(tail)) if tail.isdigit() else (p.stem, -1)
 
 
-def _check_magic(path: Path, handle) -> int:
-    size = os.fstat(handle.fileno()).st_size
-    if size == 0:
-        raise BagError('file is empty: nothing was recorded (or the recorder died before its '
-                       'first write)', path)
-    magic = handle.read(MAGIC_SIZE)
-    if magic != MAGIC:
-        raise BagError('not an MCAP file (bad magic bytes): pass a .mcap file or a rosbag2 '
-                       'directory recorded with storage mcap', path)
-    return size
+def _bag_topic_types(path: Path) -> dict[str, str]:
+    """Topic -> type from a bag directory's metadata.yaml ({} for a file or none)."""
+    meta = path / 'metadata.yaml' if path.is_dir() else None
+    if meta is None or not meta.exists():
+        return {}
+    return _topic_types(read_metadata_yaml(meta))
 
 
-# -- robust record scan --------------------------------------------------------------------------
-_PARSERS = {
-    Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
-    Opcode.CHUNK: Chunk, Opcode.METADATA: Metadata, Opcode.STATISTICS: Statistics,
-    Opcode.FOOTER: Footer, Opcode.CHUNK_INDEX: ChunkIndex,
-}
+def _topic_types(meta: dict | None) -> dict[str, str]:
+    out = {}
+    for t in (meta or {}).get('topics_with_message_count') or []:
+        try:
+            out[str(t['topic_metadata']['name'])] = str(t['topic_metadata']['type'])
+        except (KeyError, TypeError):
+            continue
+    return out
 
 
-@dataclass
-class ScanResult:
-    """What a record-by-record scan of one file found."""
-
-    header: Header | None = None
-    complete: bool = False
-    end_offset: int = 0
-    size: int = 0
-    problem: str = ''
-    lost_bytes: int = 0
-    chunks: int = 0
-    compressions: set = field(default_factory=set)
-
-
-def scan_records(path: str | os.PathLike, result: ScanResult | None = None
-                 ) -> Iterator[Any]:
-    """Yield the records of one file in file order, chunks broken up, stopping at damage.
-
-    Stops quietly after the last complete record; ``result`` (if given) says whether the footer
-    was reached and where reading stopped.
-    """
-    path = Path(path)
-    result = result if result is not None else ScanResult()
-    with open(path, 'rb') as handle:
-        size = _check_magic(path, handle)
-        result.size = size
-        offset = MAGIC_SIZE
-        while True:
-            head = handle.read(_RECORD_HEAD.size)
-            if len(head) < _RECORD_HEAD.size:
-                result.problem = 'file ends inside a record header' if head else 'no footer'
-                break
-            opcode, length = _RECORD_HEAD.unpack(head)
-            if offset + _RECORD_HEAD.size + length > size:
-                result.problem = f'last record ({_opcode_name(opcode)}) is cut off'
-                break
-            body = handle.read(length)
-            cls = _PARSERS.get(opcode)
-            try:
-                if opcode == Opcode.MESSAGE:
-                    record = Message.read(ReadDataStream(io.BytesIO(body)), length)
-                elif cls is not None:
-                    record = cls.read(ReadDataStream(io.BytesIO(body)))
-                else:
-                    record = None
-                if isinstance(record, Chunk):
-                    records = breakup_chunk(record)
-                    result.chunks += 1
-                    result.compressions.add(record.compression or 'none')
-                else:
-                    records = [record]
-            except Exception as err:  # noqa: BLE001 - any damage ends the readable part
-                result.problem = f'damaged {_opcode_name(opcode)} record ({err})'
-                break
-            offset += _RECORD_HEAD.size + length
-            result.end_offset = offset
-            for rec in records:
-                if isinstance(rec, Header):
-                    result.header = rec
-                if rec is not None:
-                    yield rec
-            if opcode == Opcode.FOOTER:
-                result.complete = True
-                break
-        result.lost_bytes = size - result.end_offset if not result.complete else 0
-
-
-def _opcode_name(opcode: int) -> str:
+def _parse_serialized(text: str, where: Path) -> dict | None:
     try:
-        return Opcode(opcode).name.lower()
-    except ValueError:
-        return f'opcode {opcode:#x}'
-
-
-# -- decoding -----------------------------------------------------------------------------------
-def message_class(type_name: str):
-    """Return the installed Python class of ``pkg/msg/Type``, or None."""
-    try:
-        package, namespace, name = split_type_name(type_name)
-        module = importlib.import_module(f'{package}.{namespace}')
-        return getattr(module, name)
-    except (BagError, ImportError, AttributeError):
+        return validate(yaml.safe_load(text), where)
+    except (yaml.YAMLError, BagError, RecursionError):
         return None
 
 
-def _guarded(decode: Callable[[bytes], Any], type_name: str, topic: str,
-             path: Path) -> Callable[[bytes], Any]:
-    """Wrap ``decode`` so that bytes that are not a ``type_name`` raise a one-line BagError."""
-    def guarded(data: bytes) -> Any:
+# -- one file --
+class _File:
+    """One open file: its layout, the damage found, and per-channel decoders."""
+
+    def __init__(self, path: Path, bag_types: dict[str, str] | None = None):
+        self.path = path
+        self.mf = McapFile(path)
         try:
-            return decode(data)
-        except Exception as err:  # noqa: BLE001 - rclpy raises RMWError, the parser others
-            problem = str(err).splitlines()[0] if str(err) else type(err).__name__
-            raise BagError(f'a message on {topic} does not decode as {type_name} ({problem}): '
-                           'the recording is damaged', path) from None
-    return guarded
+            if self.mf.header.profile != PROFILE:
+                raise BagError(f'MCAP profile is {self.mf.header.profile!r}, not {PROFILE!r}: '
+                               f'not a ROS 2 recording (record it with mcap_record or ros2 bag '
+                               f'record -s mcap)', path)
+            self.layout: Layout = self.mf.layout()
+        except BaseException:
+            self.mf.close()
+            raise
+        self.schemas: dict[int, Schema] = dict(self.layout.schemas)
+        self.channels: dict[int, Channel] = dict(self.layout.channels)
+        self.lost_chunks: list[tuple[int, str, int]] = []   # (offset, why, messages if known)
+        self.undecodable: dict[str, str] = {}
+        self.bad_messages: dict[str, int] = {}
+        self.metadata = None
+        self.ros_distro = None
+        for meta in self.layout.metadata:
+            if meta.name != 'rosbag2':
+                continue
+            if 'serialized_metadata' in meta.metadata:
+                parsed = _parse_serialized(meta.metadata['serialized_metadata'], path)
+                if parsed is not None:
+                    self.metadata = parsed
+            if 'ROS_DISTRO' in meta.metadata:
+                self.ros_distro = meta.metadata['ROS_DISTRO']
+        self.types = dict(bag_types or {})
+        self.types.update(_topic_types(self.metadata))
+        self._decoders: dict[int, Callable | None] = {}
+        self._index_counts: dict[int, int] | None = None
 
+    def close(self) -> None:
+        self.mf.close()
 
-def _decoder(schema: Schema | None, channel: Channel, path: Path) -> Callable[[bytes], Any]:
-    if channel.message_encoding != MESSAGE_ENCODING:
-        raise BagError(f'topic {channel.topic} has message encoding '
-                       f'{channel.message_encoding!r}, not cdr: not a ROS 2 recording', path)
-    if schema is None or schema.encoding != SCHEMA_ENCODING:
-        encoding = schema.encoding if schema is not None else 'none'
-        raise BagError(f'topic {channel.topic} has schema encoding {encoding!r}, not ros2msg: '
-                       f'cannot decode it', path)
-    cls = message_class(schema.name)
-    if cls is not None:
-        from rclpy.serialization import deserialize_message
+    def __enter__(self) -> _File:
+        return self
 
-        def decode(data: bytes, _cls=cls) -> Any:
-            return deserialize_message(data, _cls)
-        return _guarded(decode, schema.name, channel.topic, path)
-    try:
-        from mcap_ros2._dynamic import generate_dynamic
-        decoders = generate_dynamic(schema.name, schema.data.decode('utf-8'))
-        return _guarded(decoders[schema.name], schema.name, channel.topic, path)
-    except Exception as err:  # noqa: BLE001 - the parser raises many types
-        problem = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise BagError(f'schema {schema.name} of topic {channel.topic} cannot be decoded '
-                       f'({problem}): install the package or re-record', path) from None
+    def __exit__(self, *exc) -> None:
+        self.close()
 
+    def type_name(self, channel: Channel) -> str:
+        return type_of(self.schemas.get(channel.schema_id), self.types.get(channel.topic, ''))
 
-@dataclass
-class _FileIndex:
-    """The summary of one complete file, or None."""
+    def decoder(self, channel: Channel) -> Callable | None:
+        """Return the channel's decoder, or None (warned once) when it cannot be decoded."""
+        cid = channel.id
+        if cid in self._decoders:
+            return self._decoders[cid]
+        try:
+            decode = decoder_for(self.schemas.get(channel.schema_id), channel,
+                                 self.type_name(channel))
+        except Undecodable as err:
+            decode = None
+            self.undecodable[channel.topic] = str(err)
+            warnings.warn(f'{self.path}: topic {channel.topic} is skipped: {err}', BagWarning,
+                          stacklevel=4)
+        self._decoders[cid] = decode
+        return decode
 
-    schemas: dict[int, Schema] = field(default_factory=dict)
-    channels: dict[int, Channel] = field(default_factory=dict)
+    def _chunk_count(self, offset: int) -> int:
+        """Messages in the indexed chunk at ``offset`` (from its message indexes), or -1."""
+        if not self.layout.indexed:
+            return -1
+        for index in self.layout.chunk_indexes:
+            if index.offset == offset:
+                times = self.mf.message_index_times(index)
+                return sum(n for n, _, _ in times.values()) if times else -1
+        return -1
 
+    def messages(self, wanted: set[str] | None) -> Iterator[tuple[Message, Channel]]:
+        """Yield every intact message (of ``wanted`` topics) in log-time order."""
+        chunks = sorted(self.layout.chunks, key=lambda r: (r.start_ns, r.offset))
+        stream = self._chunked(chunks, wanted)
+        loose = self.layout.loose_messages
+        if loose:
+            ordered = sorted(loose, key=lambda m: m.log_time)
+            stream = heapq.merge(stream, self._known(ordered, wanted),
+                                 key=lambda item: item[0].log_time)
+        yield from stream
 
-def _read_header(path: Path, handle, size: int) -> Header:
-    """Parse the header record that follows the magic; BagError if it is cut or missing."""
-    handle.seek(MAGIC_SIZE)
-    head = handle.read(_RECORD_HEAD.size)
-    if len(head) == _RECORD_HEAD.size:
-        opcode, length = _RECORD_HEAD.unpack(head)
-        if opcode == Opcode.HEADER and MAGIC_SIZE + _RECORD_HEAD.size + length <= size:
+    def _known(self, messages: Iterable[Message], wanted: set[str] | None):
+        channels = self.channels
+        for m in messages:
+            channel = channels.get(m.channel_id)
+            if channel is not None and (wanted is None or channel.topic in wanted):
+                yield m, channel
+
+    def _chunked(self, chunks, wanted: set[str] | None):
+        pending: list[tuple[Message, Channel]] = []
+        channels, schemas = self.channels, self.schemas
+        n = len(chunks)
+        for i, ref in enumerate(chunks):
             try:
-                return Header.read(ReadDataStream(io.BytesIO(handle.read(length))))
-            except Exception:  # noqa: BLE001 - reported below
-                pass
-        elif opcode != Opcode.HEADER:
-            raise BagError('MCAP file does not start with a header record: not a valid '
-                           'recording', path)
-    raise BagError('file ends inside its header: nothing was recorded (the recorder died at '
-                   'once?)', path)
+                records = self.mf.chunk_records(ref)
+            except ChunkDamaged as err:
+                self.lost_chunks.append((ref.offset, str(err), self._chunk_count(ref.offset)))
+                continue
+            fresh = []
+            last = -1
+            ordered = True
+            for rec in records:
+                if type(rec) is Message:
+                    channel = channels.get(rec.channel_id)
+                    if channel is None or (wanted is not None and channel.topic not in wanted):
+                        continue
+                    if rec.log_time < last:
+                        ordered = False
+                    last = rec.log_time
+                    fresh.append((rec, channel))
+                elif type(rec) is Channel:
+                    channels.setdefault(rec.id, rec)
+                elif type(rec) is Schema:
+                    schemas.setdefault(rec.id, rec)
+            next_start = chunks[i + 1].start_ns if i + 1 < n else None
+            if not pending and ordered and (next_start is None or last < next_start):
+                yield from fresh
+                continue
+            pending.extend(fresh)
+            pending.sort(key=lambda item: item[0].log_time)
+            if next_start is None:
+                cut = len(pending)
+            else:
+                cut = bisect_left(pending, next_start, key=lambda item: item[0].log_time)
+            yield from pending[:cut]
+            del pending[:cut]
+        yield from pending
+
+    def problems(self, read: int | None = None) -> str:
+        """Return what was lost or wrong in this file, '' when nothing."""
+        layout = self.layout
+        parts = []
+        if not layout.complete:
+            lost = sum(end - start for start, end, _ in layout.damage)
+            parts.append(f'truncated ({layout.damage[-1][2] if layout.damage else "no footer"}'
+                         f'): {lost} of {layout.size} bytes lost')
+        elif not layout.indexed:
+            parts.append(layout.why_not_indexed)
+        for start, end, what in layout.damage if layout.complete else layout.damage[:-1]:
+            parts.append(f'{what} at bytes {start}-{end}')
+        for offset, why, count in self.lost_chunks:
+            known = f', {count} messages' if count >= 0 else ''
+            parts.append(f'chunk at byte {offset} lost ({why}{known})')
+        for topic, count in self.bad_messages.items():
+            parts.append(f'{count} messages on {topic} do not decode')
+        return '; '.join(parts)
+
+    def warn(self, read: int) -> None:
+        problems = self.problems()
+        if not problems:
+            return
+        stats = self.layout.statistics if self.layout.indexed else None
+        of = f' of {stats.message_count}' if stats is not None else ''
+        recoverable = bool(self.layout.damage or self.lost_chunks or not self.layout.indexed)
+        hint = ('; `kin_ros bag recover` rewrites it as a valid file with every intact chunk'
+                if recoverable else '')
+        if not self.layout.complete:
+            text = (f'{self.path}: {problems}: read {read}{of} messages up to the last complete '
+                    f'chunk{hint}')
+        elif not self.layout.indexed and not self.layout.damage and not self.lost_chunks:
+            text = f'{self.path}: {problems}: read {read} messages linearly{hint}'
+        else:
+            text = f'{self.path}: damaged: {problems}: read {read}{of} messages{hint}'
+        warnings.warn(text, BagWarning, stacklevel=4)
 
 
-def _open_complete(path: Path, handle) -> tuple[SeekingReader | None, str]:
-    """Return a seeking reader when the file has a footer and a summary, and why not if not."""
-    size = _check_magic(path, handle)
-    header = _read_header(path, handle, size)
-    handle.seek(0)
-    reader = SeekingReader(handle)
-    if header.profile != PROFILE:
-        raise BagError(f'MCAP profile is {header.profile!r}, not {PROFILE!r}: not a ROS 2 '
-                       f'recording (record it with mcap_record or ros2 bag record -s mcap)', path)
-    if size < MAGIC_SIZE * 2 + 29:
-        return None, 'no footer'
-    try:
-        summary = reader.get_summary()
-    except (McapError, struct.error, EOFError, ValueError) as err:
-        return None, f'no valid footer ({str(err) or type(err).__name__})'
-    except Exception as err:  # noqa: BLE001 - damaged tail: fall back to scanning
-        return None, f'damaged summary ({err})'
-    if summary is None:
-        return None, 'no summary section'
-    if not summary.chunk_indexes and summary.statistics and summary.statistics.message_count:
-        return None, 'no chunk index'
-    return reader, ''
-
-
+# -- reading --
 def read_messages(path: str | os.PathLike, topics: Iterable[str] | str | None = None,
                   *, raw: bool = False) -> Iterator[tuple[str, Any, int]]:
     """Yield ``(topic, message, log_time_ns)`` of every message on ``topics`` (None: all).
 
-    With ``raw=True`` the message is the CDR ``bytes`` instead. Truncated files are read up to
-    the last complete chunk with a ``BagWarning``.
+    With ``raw=True`` the message is the CDR ``bytes`` instead. Damaged or truncated files are
+    read as far as they are intact, with one ``BagWarning`` per file saying what was lost.
     """
     for item in iter_records(path, topics, raw=raw):
         yield item[0], item[1], item[2]
@@ -291,80 +298,48 @@ def read_messages(path: str | os.PathLike, topics: Iterable[str] | str | None = 
 
 def iter_records(path: str | os.PathLike, topics: Iterable[str] | str | None = None,
                  *, raw: bool = False) -> Iterator[tuple[str, Any, int, int, Channel, Schema]]:
-    """Yield ``(topic, message, log_time_ns, publish_time_ns, channel, schema)``."""
+    """Yield ``(topic, message, log_time_ns, publish_time_ns, channel, schema)``.
+
+    With ``raw=True`` every channel is yielded (as bytes), decodable or not.
+    """
     wanted = {topics} if isinstance(topics, str) else (set(topics) if topics else None)
+    path = Path(path)
+    bag_types = _bag_topic_types(path)
     for file in bag_files(path):
-        yield from _iter_file(file, wanted, raw)
+        yield from _iter_file(file, wanted, raw, bag_types)
 
 
-def _iter_file(path: Path, wanted: set[str] | None, raw: bool):
-    with open(path, 'rb') as handle:
-        reader, why = _open_complete(path, handle)
-        if reader is not None:
-            summary = reader.get_summary()
-            decoders: dict[int, Callable] = {}
-            for cid, channel in summary.channels.items():
-                if wanted is None or channel.topic in wanted:
-                    schema = summary.schemas.get(channel.schema_id)
-                    decoders[cid] = (lambda d: d) if raw else _decoder(schema, channel, path)
-            if not decoders:
-                return
-            for schema, channel, message in reader.iter_messages(
-                    topics=None if wanted is None else list(wanted)):
-                yield (channel.topic, decoders[channel.id](message.data), message.log_time,
-                       message.publish_time, channel, schema)
-            return
-    yield from _iter_scanned(path, wanted, raw, why)
+def _iter_file(path: Path, wanted: set[str] | None, raw: bool, bag_types: dict[str, str]):
+    with _File(path, bag_types) as f:
+        count = 0
+        try:
+            decoders: dict[int, Callable | None] = {}
+            for message, channel in f.messages(wanted):
+                schema = f.schemas.get(channel.schema_id)
+                if raw:
+                    count += 1
+                    yield (channel.topic, message.data, message.log_time, message.publish_time,
+                           channel, schema)
+                    continue
+                cid = channel.id
+                decode = decoders.get(cid, False)
+                if decode is False:
+                    decode = decoders[cid] = f.decoder(channel)
+                if decode is None:
+                    continue
+                try:
+                    value = decode(message.data)
+                except Exception:  # noqa: BLE001 - rclpy raises RMWError, mcap_ros2 others
+                    f.bad_messages[channel.topic] = f.bad_messages.get(channel.topic, 0) + 1
+                    continue
+                count += 1
+                yield (channel.topic, value, message.log_time, message.publish_time, channel,
+                       schema)
+        finally:
+            f.warn(count)
 
 
-def _iter_scanned(path: Path, wanted: set[str] | None, raw: bool, why: str):
-    result = ScanResult()
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    decoders: dict[int, Callable | None] = {}
-    count = 0
-    pending: list[Message] = []
-    checked_profile = False
-    for record in scan_records(path, result):
-        if not checked_profile and isinstance(record, Header):
-            checked_profile = True
-            if record.profile != PROFILE:
-                raise BagError(f'MCAP profile is {record.profile!r}, not {PROFILE!r}: not a '
-                               f'ROS 2 recording', path)
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Message):
-            pending.append(record)
-        else:
-            continue
-        # Emit messages whose channel is known (a chunk holds its channels before messages).
-        while pending and pending[0].channel_id in channels:
-            message = pending.pop(0)
-            channel = channels[message.channel_id]
-            if wanted is not None and channel.topic not in wanted:
-                continue
-            if message.channel_id not in decoders:
-                schema = schemas.get(channel.schema_id)
-                decoders[message.channel_id] = (
-                    (lambda d: d) if raw else _decoder(schema, channel, path))
-            count += 1
-            yield (channel.topic, decoders[message.channel_id](message.data), message.log_time,
-                   message.publish_time, channel, schemas.get(channel.schema_id))
-    if not result.complete or why:
-        reason = result.problem if not result.complete else why
-        if result.complete:
-            warnings.warn(f'{path}: {reason}: read {count} messages linearly '
-                          f'(kin_ros bag recover adds the index)', BagWarning, stacklevel=3)
-        else:
-            warnings.warn(f'{path}: truncated ({reason}): read {count} messages up to the last '
-                          f'complete chunk, {result.lost_bytes} of {result.size} bytes lost; '
-                          f'`kin_ros bag recover` rewrites it as a valid file',
-                          BagWarning, stacklevel=3)
-
-
-# -- summary ----------------------------------------------------------------------------------
+# -- summary --
 @dataclass
 class TopicSummary:
     """One topic of a recording: type, count, mean rate (Hz) and recorded QoS offers."""
@@ -377,6 +352,8 @@ class TopicSummary:
     type_hash: str = ''
     first_ns: int | None = None
     last_ns: int | None = None
+    serialization_format: str = 'cdr'
+    schema_encoding: str = ''
 
 
 def _mean_rate_hz(topic: TopicSummary, bag_span_ns: int) -> float:
@@ -409,6 +386,7 @@ class BagSummary:
     chunk_count: int = 0
     metadata: dict | None = None
     problems: list[str] = field(default_factory=list)
+    ros_distro: str | None = None
 
     @property
     def duration_ns(self) -> int:
@@ -417,123 +395,95 @@ class BagSummary:
 
 
 def summary(path: str | os.PathLike) -> BagSummary:
-    """Summarize a recording from its summary sections (scanning files that have none)."""
+    """Summarize a recording from its summary sections (reading the chunks of files without)."""
+    path = Path(path)
     files = bag_files(path)
+    bag_types = _bag_topic_types(path)
     topics: dict[str, TopicSummary] = {}
     start, end, total, size, chunks = None, None, 0, 0, 0
     compression: set[str] = set()
     complete = True
     problems: list[str] = []
     metadata = None
+    distro = None
     for file in files:
         size += file.stat().st_size
-        per_topic: dict[str, list] = {}
-        with open(file, 'rb') as handle:
-            reader, why = _open_complete(file, handle)
-            if reader is not None:
-                s = reader.get_summary()
-                stats = s.statistics
-                for index in s.chunk_indexes:
-                    compression.add(index.compression or 'none')
-                chunks += len(s.chunk_indexes)
-                times = _channel_times(reader, s)
-                for cid, channel in s.channels.items():
-                    schema = s.schemas.get(channel.schema_id)
-                    n = stats.channel_message_counts.get(cid, 0) if stats else 0
+        per_topic: dict[str, list] = {}   # topic -> [channel, count, first, last]
+        with _File(file, bag_types) as f:
+            layout = f.layout
+            metadata = f.metadata or metadata
+            distro = f.ros_distro or (f.metadata or {}).get('ros_distro') or distro
+            chunks += len(layout.chunks)
+            compression.update(ref.compression or 'none' for ref in layout.chunks)
+            stats = layout.statistics
+            if layout.indexed and stats is not None:
+                times: dict[int, tuple[int, int]] = {}
+                for index in layout.chunk_indexes:
+                    for cid, (_, lo, hi) in f.mf.message_index_times(index).items():
+                        first, last = times.get(cid, (lo, hi))
+                        times[cid] = (min(first, lo), max(last, hi))
+                for cid, channel in layout.channels.items():
                     first, last = times.get(cid, (None, None))
-                    per_topic[channel.topic] = [channel, schema, n, first, last]
-                if stats and stats.message_count:
-                    start = stats.message_start_time if start is None else min(
-                        start, stats.message_start_time)
-                    end = stats.message_end_time if end is None else max(
-                        end, stats.message_end_time)
+                    entry = per_topic.setdefault(channel.topic, [channel, 0, None, None])
+                    entry[1] += stats.channel_message_counts.get(cid, 0)
+                    _widen(entry, first, last)
+                if stats.message_count:
+                    start = _min(start, stats.start_ns)
+                    end = _max(end, stats.end_ns)
                     total += stats.message_count
-                for meta in reader.iter_metadata():
-                    if meta.name == 'rosbag2' and 'serialized_metadata' in meta.metadata:
-                        metadata = _parse_serialized(meta.metadata['serialized_metadata'], file)
             else:
-                problems.append(f'{file.name}: {why}')
-                complete = False
-                result = ScanResult()
-                channels: dict[int, Channel] = {}
-                schemas: dict[int, Schema] = {}
-                for record in scan_records(file, result):
-                    if isinstance(record, Schema):
-                        schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        channels[record.id] = record
-                        per_topic.setdefault(record.topic, [record, None, 0, None, None])
-                    elif isinstance(record, Message):
-                        channel = channels.get(record.channel_id)
-                        if channel is None:
-                            continue
-                        entry = per_topic[channel.topic]
-                        entry[2] += 1
-                        t = record.log_time
-                        entry[3] = t if entry[3] is None else min(entry[3], t)
-                        entry[4] = t if entry[4] is None else max(entry[4], t)
-                        start = t if start is None else min(start, t)
-                        end = t if end is None else max(end, t)
-                        total += 1
-                    elif isinstance(record, Chunk):
-                        pass
-                    elif isinstance(record, Metadata) and record.name == 'rosbag2':
-                        metadata = _parse_serialized(
-                            record.metadata.get('serialized_metadata', ''), file)
-                for entry in per_topic.values():
-                    entry[1] = schemas.get(entry[0].schema_id)
-                chunks += result.chunks
-                compression.update(result.compressions)
-                if result.complete:
-                    complete = True if len(files) == 1 else complete
-                    problems[-1] = f'{file.name}: {why} (complete, unindexed)'
-        for name, (channel, schema, n, first, last) in per_topic.items():
-            entry = topics.get(name)
-            if entry is None:
-                try:
-                    profiles = parse_qos_profiles(channel.metadata.get('offered_qos_profiles'))
-                except Exception:  # noqa: BLE001 - shown as unknown
-                    profiles = []
-                entry = topics[name] = TopicSummary(
-                    name=name, type=schema.name if schema else '?', count=0, rate_hz=0.0,
-                    qos_profiles=profiles, type_hash=channel.metadata.get('topic_type_hash', ''))
-            entry.count += n
-            if first is not None:
-                entry.first_ns = first if entry.first_ns is None else min(entry.first_ns, first)
-                entry.last_ns = last if entry.last_ns is None else max(entry.last_ns, last)
+                for message, channel in f.messages(None):
+                    entry = per_topic.setdefault(channel.topic, [channel, 0, None, None])
+                    entry[1] += 1
+                    t = message.log_time
+                    _widen(entry, t, t)
+                    start, end = _min(start, t), _max(end, t)
+                    total += 1
+                for channel in f.channels.values():
+                    per_topic.setdefault(channel.topic, [channel, 0, None, None])
+            problem = f.problems()
+            if problem:
+                problems.append(f'{file.name}: {problem}')
+                if not layout.complete or layout.damage or f.lost_chunks:
+                    complete = False
+            for name, (channel, n, first, last) in per_topic.items():
+                entry = topics.get(name)
+                if entry is None:
+                    try:
+                        profiles = parse_qos_profiles(
+                            channel.metadata.get('offered_qos_profiles'))
+                    except Exception:  # noqa: BLE001 - shown as unknown
+                        profiles = []
+                    schema = f.schemas.get(channel.schema_id)
+                    entry = topics[name] = TopicSummary(
+                        name=name, type=f.type_name(channel) or '?', count=0, rate_hz=0.0,
+                        qos_profiles=profiles,
+                        type_hash=channel.metadata.get('topic_type_hash', ''),
+                        serialization_format=channel.message_encoding,
+                        schema_encoding=schema.encoding if schema is not None else '')
+                entry.count += n
+                if first is not None:
+                    entry.first_ns = _min(entry.first_ns, first)
+                    entry.last_ns = _max(entry.last_ns, last)
     bag_span = (end - start) if start is not None and end is not None else 0
     for entry in topics.values():
         entry.rate_hz = _mean_rate_hz(entry, bag_span)
-    return BagSummary(path=Path(path), files=files, start_ns=start or 0, end_ns=end or 0,
+    return BagSummary(path=path, files=files, start_ns=start or 0, end_ns=end or 0,
                       message_count=total, size_bytes=size,
                       compression=sorted(compression) or ['none'], topics=topics,
                       complete=complete, chunk_count=chunks, metadata=metadata,
-                      problems=problems)
+                      problems=problems, ros_distro=distro)
 
 
-def _channel_times(reader: SeekingReader, s) -> dict[int, tuple[int, int]]:
-    """Return the first and last log time per channel, from the message index records."""
-    stream = reader._stream  # the file handle the reader seeks in
-    out: dict[int, tuple[int, int]] = {}
-    for index in s.chunk_indexes:
-        for cid, offset in index.message_index_offsets.items():
-            stream.seek(offset)
-            opcode, length = _RECORD_HEAD.unpack(stream.read(_RECORD_HEAD.size))
-            if opcode != Opcode.MESSAGE_INDEX:
-                continue
-            record = MessageIndex.read(ReadDataStream(io.BytesIO(stream.read(length))))
-            if not record.records:
-                continue
-            times = [t for t, _ in record.records]
-            lo, hi = min(times), max(times)
-            first, last = out.get(cid, (lo, hi))
-            out[cid] = (min(first, lo), max(last, hi))
-    return out
+def _widen(entry: list, first: int | None, last: int | None) -> None:
+    if first is not None:
+        entry[2] = _min(entry[2], first)
+        entry[3] = _max(entry[3], last)
 
 
-def _parse_serialized(text: str, where: Path) -> dict | None:
-    import yaml
-    try:
-        return validate(yaml.safe_load(text), where)
-    except (yaml.YAMLError, BagError):
-        return None
+def _min(a: int | None, b: int) -> int:
+    return b if a is None else min(a, b)
+
+
+def _max(a: int | None, b: int) -> int:
+    return b if a is None else max(a, b)

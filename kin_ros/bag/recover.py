@@ -1,9 +1,10 @@
 """Rewrite an unfinished or damaged recording as a valid one (``kin_ros bag recover IN OUT``).
 
-Every complete record of IN (each chunk that was flushed before the recorder died) is copied to
-OUT with its schema text, channel metadata (QoS, type hash), log and publish times and sequence
-numbers unchanged; OUT gets chunk indexes, a summary, the ``rosbag2`` metadata record and, for a
-directory, ``metadata.yaml``.
+Every intact message of IN (every chunk that was flushed before the recorder died, and every
+chunk before and after damaged bytes that passes its checks) is copied to OUT with its schema
+text, channel metadata (QoS, type hash), log and publish times and sequence numbers unchanged;
+OUT gets chunk indexes, a summary, the ``rosbag2`` metadata record and, for a directory,
+``metadata.yaml``. Channels that cannot be decoded here are copied too (as bytes).
 """
 
 from __future__ import annotations
@@ -12,17 +13,16 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
-from mcap.records import Channel, Message, Schema
-
 from kin_ros.bag.errors import BagError
+from kin_ros.bag.mcapfile import Channel
 from kin_ros.bag.qos_yaml import parse_qos_profiles
-from kin_ros.bag.reader import ScanResult, bag_files, scan_records
+from kin_ros.bag.reader import _bag_topic_types, _File, bag_files
 from kin_ros.bag.writer import BagWriter
 
 
 @dataclass
 class RecoverReport:
-    """What ``recover`` kept: messages per topic, and per input file whether it was complete."""
+    """What ``recover`` kept: messages per topic, and per input file what was wrong."""
 
     output: Path
     messages: dict[str, int] = field(default_factory=dict)
@@ -41,42 +41,51 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike, *,
     if Path(dst).resolve() in {f.resolve() for f in files} or Path(dst).resolve() == Path(
             src).resolve():
         raise BagError('output must differ from the input: give a new path', dst)
-    report = RecoverReport(output=Path(dst))
-    writer = BagWriter(dst, compression=compression)
+    bag_types = _bag_topic_types(Path(src))
+    opened = []
     try:
-        for file in files:
-            result = ScanResult()
-            schemas: dict[int, Schema] = {}
-            channels: dict[int, Channel] = {}
-            for record in scan_records(file, result):
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                    schema = schemas.get(record.schema_id)
-                    if schema is None:
-                        raise BagError(f'channel {record.topic} names schema '
-                                       f'{record.schema_id}, which is not in the file', file)
+        for file in files:  # every input checked before the output is created
+            opened.append(_File(file, bag_types))
+        report = RecoverReport(output=Path(dst))
+        writer = BagWriter(dst, compression=compression)
+        try:
+            for f in opened:
+                added: set[str] = set()
+
+                def add(channel: Channel, f=f, added=added) -> None:
+                    if channel.topic in added:
+                        return
+                    added.add(channel.topic)
+                    schema = f.schemas.get(channel.schema_id)
                     try:
-                        profiles = parse_qos_profiles(record.metadata.get('offered_qos_profiles'))
+                        profiles = parse_qos_profiles(
+                            channel.metadata.get('offered_qos_profiles'))
                     except ValueError:
                         profiles = []
+                    type_name = f.type_name(channel) or 'unknown'
                     writer.add_topic(
-                        record.topic, schema.name, profiles,
-                        record.metadata.get('topic_type_hash') or None,
-                        schema_name=schema.name, schema_encoding=schema.encoding,
-                        schema_data=schema.data, message_encoding=record.message_encoding,
-                        metadata=dict(record.metadata))
-                elif isinstance(record, Message):
-                    channel = channels.get(record.channel_id)
-                    if channel is None:
-                        continue
-                    writer.write(channel.topic, record.data, record.log_time, record.publish_time,
-                                 record.sequence)
+                        channel.topic, type_name, profiles,
+                        channel.metadata.get('topic_type_hash') or None,
+                        schema_name=schema.name if schema else type_name,
+                        schema_encoding=schema.encoding if schema else '',
+                        schema_data=schema.data if schema else b'',
+                        message_encoding=channel.message_encoding,
+                        metadata=dict(channel.metadata))
+
+                for channel in list(f.channels.values()):
+                    add(channel)
+                for message, channel in f.messages(None):
+                    add(channel)
+                    writer.write(channel.topic, message.data, message.log_time,
+                                 message.publish_time, message.sequence)
                     report.messages[channel.topic] = report.messages.get(channel.topic, 0) + 1
-            report.files[file.name] = ('complete' if result.complete else
-                                       f'truncated: {result.problem}, {result.lost_bytes} bytes '
-                                       f'lost')
+                for channel in list(f.channels.values()):
+                    add(channel)
+                problems = f.problems()
+                report.files[f.path.name] = problems or 'complete'
+        finally:
+            writer.close()
     finally:
-        writer.close()
+        for f in opened:
+            f.close()
     return report

@@ -7,7 +7,8 @@ any other path is a bag directory holding ``<name>_0.mcap``, ``<name>_1.mcap`` .
 Each file: header profile ``ros2``; one ``ros2msg`` schema per type; channels with encoding
 ``cdr`` and metadata ``offered_qos_profiles`` and ``topic_type_hash``; chunks (zstd or none) with
 message indexes; a ``rosbag2`` metadata record whose ``serialized_metadata`` is the bag metadata
-(version 9) as YAML; summary with statistics, chunk indexes and summary offsets.
+(version 9) as YAML, written when the file is opened and again when it is finished; summary
+with statistics, chunk indexes and summary offsets.
 
 Crash safety: ``maybe_flush`` closes the open chunk once it is ``flush_interval`` seconds old (the
 recorder calls it from a timer), so a SIGKILL loses at most about that much; ``close`` finishes
@@ -243,11 +244,17 @@ class BagWriter:
         self._schema_ids = {}
         for channel in self._channels.values():
             self._register(channel)
+        # As rosbag2's SequentialWriter does (update_metadata on open, split and close): a file
+        # cut short by SIGKILL still carries the recording's metadata.
+        self._write_metadata_record()
         self._writer.flush()
 
-    def _finish_file(self) -> None:
+    def _write_metadata_record(self) -> None:
         self._writer.add_metadata('rosbag2', {
             'serialized_metadata': bag_metadata.serialized_metadata(self._metadata())})
+
+    def _finish_file(self) -> None:
+        self._write_metadata_record()
         self._writer.finish()
         self._stream.flush()
         os.fsync(self._stream.fileno())

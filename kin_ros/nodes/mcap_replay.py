@@ -21,7 +21,7 @@ import queue
 import sys
 import threading
 import time
-from typing import Sequence
+from typing import Iterable, Sequence
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -43,7 +43,8 @@ from kin_ros.bag.qos_yaml import profile_to_qos, replay_profile
 from kin_ros.bag.reader import iter_records, message_class, summary
 from kin_ros.ros.runtime import init_ros
 
-__all__ = ['ReplayConfig', 'McapReplay', 'parse_command_line', 'main']
+__all__ = ['McapReplay', 'ReplayConfig', 'ReplayError', 'main', 'match_topic',
+           'parse_command_line', 'resolve_topics']
 
 READ_AHEAD = 20_000  # messages
 BATCH = 256  # messages per queue item (a queue hand-off costs more than a publish)
@@ -66,6 +67,11 @@ class ReplayConfig:
     start_paused: bool = False
     progress: bool = True
     wait_for_subscribers: int = 0
+    wait_timeout: float = 30.0
+
+
+class ReplayError(Exception):
+    """The command line asks for something the recording cannot give (one line, exit 2)."""
 
 
 def parse_command_line(argv: Sequence[str]) -> ReplayConfig:
@@ -80,36 +86,83 @@ def parse_command_line(argv: Sequence[str]) -> ReplayConfig:
                         help='skip the first S seconds of the recording')
     parser.add_argument('-d', '--delay', type=float, default=0.0, metavar='S',
                         help='wait S seconds after creating the publishers')
-    parser.add_argument('--topics', nargs='+', default=[], help='play only these topics')
+    parser.add_argument('--topics', nargs='+', default=[],
+                        help='play only these topics (recorded names, as `kin_ros bag info` '
+                        'prints them; a leading / may be added or left out)')
     parser.add_argument('--remap', nargs='+', default=[], metavar='FROM:=TO',
-                        help='publish topic FROM as TO')
+                        help='publish recorded topic FROM as TO')
     parser.add_argument('--clock', nargs='?', type=float, const=40.0, default=0.0,
                         metavar='HZ', help='publish /clock at HZ (default 40)')
     parser.add_argument('-p', '--start-paused', action='store_true',
                         help='start paused (space or ~/pause resumes)')
     parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
-                        help='before playing, wait until every topic has N matched subscribers')
+                        help='before playing, wait until every topic that will publish has N '
+                        'matched subscribers')
+    parser.add_argument('--wait-timeout', type=float, default=30.0, metavar='S',
+                        help='give up waiting for subscribers after S seconds and play '
+                        '(default 30)')
     parser.add_argument('--no-progress', action='store_true', help='do not draw the progress bar')
     ns = parser.parse_args(list(argv))
     if ns.rate < 0:
         parser.error('--rate must be >= 0')
-    if ns.start_offset < 0 or ns.delay < 0 or ns.clock < 0:
-        parser.error('--start-offset, --delay and --clock must be >= 0')
+    if ns.start_offset < 0 or ns.delay < 0 or ns.clock < 0 or ns.wait_timeout < 0:
+        parser.error('--start-offset, --delay, --clock and --wait-timeout must be >= 0')
     remap = {}
     for rule in ns.remap:
         src, sep, dst = rule.partition(':=')
         if not sep or not src or not dst:
             parser.error(f'--remap {rule!r}: write FROM:=TO')
-        remap[_absolute(src)] = _absolute(dst)
+        remap[src] = dst
     return ReplayConfig(path=ns.path, rate=ns.rate, loop=ns.loop, start_offset=ns.start_offset,
-                        delay=ns.delay, topics=tuple(_absolute(t) for t in ns.topics),
+                        delay=ns.delay, topics=tuple(ns.topics),
                         remap=remap, clock_hz=ns.clock, start_paused=ns.start_paused,
                         progress=not ns.no_progress,
-                        wait_for_subscribers=max(0, ns.wait_for_subscribers))
+                        wait_for_subscribers=max(0, ns.wait_for_subscribers),
+                        wait_timeout=ns.wait_timeout)
 
 
-def _absolute(topic: str) -> str:
-    return topic if topic.startswith('/') else '/' + topic
+def match_topic(name: str, recorded: Iterable[str]) -> str | None:
+    """Return the recorded topic that ``name`` names, or None.
+
+    rosbag2 matches recorded names exactly (``ros2 bag play --topics``); a name also matches
+    its spelling with a leading ``/`` added or removed (``odom`` and ``/odom``), the exact
+    spelling first.
+    """
+    recorded = set(recorded)
+    if name in recorded:
+        return name
+    other = name[1:] if name.startswith('/') else '/' + name
+    return other if other in recorded else None
+
+
+def resolve_topics(config: ReplayConfig, recorded: Iterable[str]
+                   ) -> tuple[set[str] | None, dict[str, str]]:
+    """Return (recorded topics to play or None for all, recorded name -> output name).
+
+    ``ReplayError`` names every ``--topics`` or ``--remap`` name that matches nothing.
+    """
+    recorded = sorted(recorded)
+    wanted = None
+    unknown = []
+    if config.topics:
+        wanted = set()
+        for name in config.topics:
+            hit = match_topic(name, recorded)
+            if hit is None:
+                unknown.append(f'--topics {name}')
+            else:
+                wanted.add(hit)
+    remap = {}
+    for src, dst in config.remap.items():
+        hit = match_topic(src, recorded)
+        if hit is None:
+            unknown.append(f'--remap {src}:={dst}')
+        else:
+            remap[hit] = dst
+    if unknown:
+        raise ReplayError(f'{", ".join(unknown)}: no such topic in {config.path} (its topics: '
+                          f'{", ".join(recorded) or "none"})')
+    return wanted, remap
 
 
 class _Reader(threading.Thread):
@@ -162,26 +215,31 @@ class McapReplay(Node):
         super().__init__('mcap_replay')
         self.config = config
         self.info = summary(config.path)
-        wanted = set(config.topics) if config.topics else None
+        wanted, remap = resolve_topics(config, self.info.topics)
         self.publishers_by_topic = {}
         self.latched: set[str] = set()
-        for name, topic in self.info.topics.items():
+        self.missing_types: dict[str, list[str]] = {}   # type -> topics not playable
+        for name, topic in sorted(self.info.topics.items()):
             if wanted is not None and name not in wanted:
                 continue
             cls = message_class(topic.type)
             if cls is None:
-                self.get_logger().warning(f'not playing {name}: type {topic.type} is not '
-                                          f'installed')
+                self.missing_types.setdefault(topic.type, []).append(name)
+                self.get_logger().warning(
+                    f'not playing {name}: type {topic.type} is not installed (rclpy can only '
+                    f'publish a type whose Python package is installed; see docs/mcap.md)')
                 continue
             profile = replay_profile(topic.qos_profiles, topic.count)
             if profile['durability'] == 'transient_local':
                 self.latched.add(name)
-            out = config.remap.get(name, name)
+            out = remap.get(name, name)
             self.publishers_by_topic[name] = self.create_publisher(
                 cls, out, profile_to_qos(profile))
-        if wanted is not None:
-            for name in sorted(wanted - set(self.info.topics)):
-                self.get_logger().warning(f'{name} is not in the recording')
+        if not self.publishers_by_topic and self.missing_types:
+            packages = sorted({t.split('/')[0] for t in self.missing_types})
+            types = ', '.join(sorted(self.missing_types))
+            raise BagError(f'nothing to play: no recorded type is installed; install '
+                           f'{", ".join(packages)} (types {types})', config.path)
         self._lock = threading.Condition()
         self._paused = config.start_paused
         self._rate = config.rate
@@ -201,13 +259,42 @@ class McapReplay(Node):
                 durability=DurabilityPolicy.VOLATILE))
             self.create_timer(1.0 / config.clock_hz, self._publish_clock)
 
-    def wait_for_subscribers(self, n: int, stop: threading.Event) -> None:
-        """Block until every publisher has ``n`` matched subscriptions (or stopping)."""
-        while not stop.is_set():
-            waiting = [t for t, p in self.publishers_by_topic.items()
-                       if p.get_subscription_count() < n]
+    def topics_that_publish(self) -> list[str]:
+        """Return the topics that will publish at least one message (after the start offset)."""
+        start_ns = self.info.start_ns + int(self.config.start_offset * 1e9)
+        out = []
+        for name in self.publishers_by_topic:
+            topic = self.info.topics[name]
+            if topic.count == 0 or topic.last_ns is None:
+                continue
+            if topic.last_ns >= start_ns or name in self.latched:
+                out.append(name)
+        return out
+
+    def wait_for_subscribers(self, n: int, stop: threading.Event, timeout: float = 30.0
+                             ) -> list[str]:
+        """Wait until each topic that will publish has ``n`` matched subscriptions.
+
+        Logs what it waits for; returns the topics still short of ``n`` when ``timeout``
+        (seconds) ran out or playback is stopping ([] when all are matched).
+        """
+        topics = self.topics_that_publish()
+        if not topics:
+            return []
+        self.get_logger().info(f'waiting up to {timeout:g} s for {n} subscriber(s) on each of: '
+                               f'{", ".join(topics)}')
+        deadline = time.monotonic() + timeout
+        while True:
+            waiting = [t for t in topics
+                       if self.publishers_by_topic[t].get_subscription_count() < n]
             if not waiting:
-                return
+                return []
+            if stop.is_set() or time.monotonic() >= deadline:
+                if not stop.is_set():
+                    self.get_logger().warning(
+                        f'gave up waiting after {timeout:g} s: fewer than {n} subscriber(s) on '
+                        f'{", ".join(waiting)}; playing anyway')
+                return waiting
             stop.wait(0.05)
 
     # -- controls -----------------------------------------------------------------------------
@@ -472,7 +559,7 @@ def main(args: list[str] | None = None) -> None:
             keyboard = _Keyboard(node)
             keyboard.start()
         if config.wait_for_subscribers:
-            node.wait_for_subscribers(config.wait_for_subscribers, stop)
+            node.wait_for_subscribers(config.wait_for_subscribers, stop, config.wait_timeout)
         if config.delay > 0:
             stop.wait(config.delay)
         began = time.monotonic()
@@ -484,7 +571,7 @@ def main(args: list[str] | None = None) -> None:
     except BagError as err:
         print(f'mcap_replay: {err}', file=sys.stderr)
         status = 1
-    except ParameterException as err:
+    except (ParameterException, ReplayError) as err:
         print(f'mcap_replay: {err}', file=sys.stderr)
         status = 2
     finally:

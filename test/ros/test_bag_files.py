@@ -183,10 +183,14 @@ def test_truncated_file_reads_complete_chunks_and_recovers(run, tmp_path):
 
 
 def _file_order(path):
-    from kin_ros.bag.reader import _iter_scanned
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')
-        return [(t, m, lt) for t, m, lt, *_ in _iter_scanned(Path(path), None, False, '')]
+    # The mcap package's own reader, in file order (an independent reader of the same file).
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
+    from kin_ros.bag.reader import message_class
+    with open(path, 'rb') as f:
+        return [(c.topic, deserialize_message(m.data, message_class(s.name)), m.log_time)
+                for s, c, m in make_reader(f).iter_messages(log_time_order=False)]
 
 
 @settings(max_examples=30, deadline=None)
@@ -235,7 +239,11 @@ def test_bad_files_give_one_line_errors(tmp_path, run):
         cid = w.register_channel('/probe', 'cdr', sid)
         w.add_message(cid, 1, b'\x00\x01\x00\x00', 1)
         w.finish()
-    cases[alien] = 'schema alien_msgs/msg/Probe of topic /probe cannot be decoded'
+    # One undecodable channel is skipped with a warning naming it (the others would read).
+    with pytest.warns(BagWarning, match=r'topic /probe is skipped: the definition of '
+                      r'alien_msgs/msg/Probe in the file does not parse'):
+        assert list(read_messages(alien)) == []
+    assert cli_main(['bag', 'info', str(alien)]) == 0
     missing = tmp_path / 'nothing_here'
     cases[missing] = 'no such file'
     for path, problem in cases.items():
@@ -244,7 +252,7 @@ def test_bad_files_give_one_line_errors(tmp_path, run):
         message = str(info.value)
         assert message.startswith(str(path)) and problem in message, message
         assert '\n' not in message
-        assert cli_main(['bag', 'info', str(path)]) == 1 or problem.startswith('schema')
+        assert cli_main(['bag', 'info', str(path)]) == 1
 
 
 def test_no_summary_and_broken_metadata_yaml(tmp_path, run):

@@ -175,10 +175,15 @@ def test_directory_layout_metadata_and_independent_readers(tmp_path, compression
         assert channel.metadata['topic_type_hash'] == type_hash('nav_msgs/msg/Odometry')
         qos = yaml.safe_load(channel.metadata['offered_qos_profiles'])
         assert list(qos[0]) == ROSBAG2_QOS_KEYS and qos[0]['reliability'] == 'reliable'
-        # The rosbag2 metadata record carries the same metadata, serialized.
+        # The rosbag2 metadata record carries the same metadata, serialized: written when the
+        # file is opened (no topics yet, as rosbag2's SequentialWriter::open calls
+        # update_metadata) and again when it is finished (the last one is the bag's).
         records = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
-        assert len(records) == 1
-        assert yaml.safe_load(records[0].metadata['serialized_metadata']) == meta
+        assert len(records) == 2
+        opened = yaml.safe_load(records[0].metadata['serialized_metadata'])
+        assert opened['message_count'] == 0 and opened['topics_with_message_count'] == []
+        assert opened['relative_file_paths'] == ['run1_0.mcap']
+        assert yaml.safe_load(records[-1].metadata['serialized_metadata']) == meta
         # mcap_ros2's decoder (an independent CDR reader using our schema text) decodes all.
         decoded = [(c.topic, m.log_time, m.publish_time, d) for _, c, m, d in
                    reader.iter_decoded_messages(topics=['/odom'])]

@@ -20,7 +20,7 @@ from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import serialize_message
 
-from kin_ros.bag import BagError, BagWarning, read_messages, summary
+from kin_ros.bag import BagWarning, read_messages, summary
 from kin_ros.bag.schema import schema_for
 from kin_ros.ros.conversions import time_msg_to_ns
 
@@ -204,12 +204,17 @@ def test_a_message_that_does_not_decode_as_its_type_gives_one_line(tmp_path):
         sid = w.register_schema('nav_msgs/msg/Odometry', 'ros2msg', b'')
         w.add_message(w.register_channel('/odom', 'cdr', sid), 1, b'\x00\x01\x00\x00\x05', 1)
         w.finish()
-    with pytest.raises(BagError, match='does not decode as nav_msgs/msg/Odometry') as info:
-        list(read_messages(path))
-    assert '\n' not in str(info.value) and str(info.value).startswith(str(path))
+    # Bytes that are not an Odometry are never returned as one: the message is skipped and the
+    # one warning of the file says so.
+    with pytest.warns(BagWarning, match='1 messages on /odom do not decode') as caught:
+        assert list(read_messages(path)) == []
+    assert len([w for w in caught if issubclass(w.category, BagWarning)]) == 1
     r = kin_ros('bag', 'plot', path, '-o', tmp_path / 'p.png')
     assert r.returncode == 1 and 'Traceback' not in r.stderr, r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and 'does not decode' in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 2 and 'Traceback' not in r.stderr, r.stderr
+    assert lines[0].startswith('kin_ros bag: warning: ') and 'do not decode' in lines[0]
+    assert lines[1].startswith('kin_ros bag: ') and 'no odometry message of /odom' in lines[1]
 
 
 def test_an_output_path_that_cannot_be_created_gives_one_line(spawn):

@@ -1,0 +1,634 @@
+"""A damage-tolerant MCAP file parser: every record checked, nothing but ``BagError`` raised.
+
+The ``mcap`` package trusts the bytes it reads (a flipped bit gives ``struct.error``,
+``UnicodeDecodeError`` or a zstd error, or garbage as data). This module parses MCAP's records
+(https://mcap.dev/spec) itself, from a read-only memory map, and checks them:
+
+- ``open_file`` checks the magic (and names sqlite3 bags) and the header record;
+- ``McapFile.layout()`` finds the chunks and the records outside them. It trusts the summary
+  section only when the footer parses, the summary CRC (when not 0) matches, every record in it
+  parses and every chunk index points at a chunk record of the indexed length; otherwise it
+  scans the data section record by record, and past damage it searches for the next chunk
+  record whose header and content check out (resynchronising), so chunks after the damage are
+  found too;
+- ``McapFile.chunk_records(ref)`` decompresses one chunk, checks its size and its CRC (when
+  not 0: rosbag2 writes 0 by default, ``noChunkCRC``) and parses every record in it; a chunk that
+  fails any check is lost as a whole (``ChunkDamaged``), never returned in part.
+
+Offsets are byte offsets in the file. Times are the records' nanoseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import mmap
+import os
+from pathlib import Path
+import struct
+from typing import Iterator
+import zlib
+
+from kin_ros.bag.errors import BagError
+
+MAGIC = b'\x89MCAP0\r\n'
+SQLITE_MAGIC = b'SQLite format 3\x00'
+
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_ATTACHMENT, OP_ATTACHMENT_INDEX = 7, 8, 9, 10
+OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 11, 12, 13, 14, 15
+_NAMES = {1: 'header', 2: 'footer', 3: 'schema', 4: 'channel', 5: 'message', 6: 'chunk',
+          7: 'message index', 8: 'chunk index', 9: 'attachment', 10: 'attachment index',
+          11: 'statistics', 12: 'metadata', 13: 'metadata index', 14: 'summary offset',
+          15: 'data end'}
+
+_HEAD = struct.Struct('<BQ')
+_U16 = struct.Struct('<H')
+_U32 = struct.Struct('<I')
+_U64 = struct.Struct('<Q')
+_MESSAGE = struct.Struct('<HIQQ')
+_CHUNK = struct.Struct('<QQQI')
+_FOOTER_LEN = 1 + 8 + 8 + 8 + 4
+_MAX_CHUNK = 1 << 32  # a decompressed chunk larger than 4 GiB is taken as damage
+
+
+class Damaged(Exception):
+    """A record does not parse (internal: turned into a skipped region or a BagError)."""
+
+
+class ChunkDamaged(Exception):
+    """One chunk cannot be read: ``reason`` says why (CRC, decompression, a record)."""
+
+
+def op_name(opcode: int) -> str:
+    """Return the record name of an opcode (``opcode 0x42`` when unknown)."""
+    return _NAMES.get(opcode, f'opcode {opcode:#x}')
+
+
+# -- record parsers --
+class _Cursor:
+    """Read MCAP primitives from ``buf[pos:end]``; ``Damaged`` on any overrun or bad UTF-8."""
+
+    __slots__ = ('buf', 'pos', 'end')
+
+    def __init__(self, buf, pos: int, end: int):
+        self.buf, self.pos, self.end = buf, pos, end
+
+    def _need(self, n: int) -> int:
+        pos = self.pos
+        if n < 0 or pos + n > self.end:
+            raise Damaged('record ends early')
+        self.pos = pos + n
+        return pos
+
+    def u8(self) -> int:
+        return self.buf[self._need(1)]
+
+    def u16(self) -> int:
+        return _U16.unpack_from(self.buf, self._need(2))[0]
+
+    def u32(self) -> int:
+        return _U32.unpack_from(self.buf, self._need(4))[0]
+
+    def u64(self) -> int:
+        return _U64.unpack_from(self.buf, self._need(8))[0]
+
+    def raw(self, n: int) -> bytes:
+        pos = self._need(n)
+        return bytes(self.buf[pos:pos + n])
+
+    def string(self) -> str:
+        n = self.u32()
+        pos = self._need(n)
+        try:
+            return bytes(self.buf[pos:pos + n]).decode('utf-8')
+        except UnicodeDecodeError:
+            raise Damaged('a string is not UTF-8') from None
+
+    def bytes32(self) -> bytes:
+        return self.raw(self.u32())
+
+    def string_map(self) -> dict[str, str]:
+        n = self.u32()
+        end = self._need(n) + n
+        out = {}
+        inner = _Cursor(self.buf, end - n, end)
+        while inner.pos < end:
+            key = inner.string()
+            out[key] = inner.string()
+        return out
+
+    def u16_u64_map(self) -> dict[int, int]:
+        n = self.u32()
+        if n % 10:
+            raise Damaged('a map has a bad length')
+        start = self._need(n)
+        return {_U16.unpack_from(self.buf, p)[0]: _U64.unpack_from(self.buf, p + 2)[0]
+                for p in range(start, start + n, 10)}
+
+
+@dataclass
+class Header:
+    profile: str
+    library: str
+
+
+@dataclass
+class Schema:
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+
+@dataclass
+class Channel:
+    id: int
+    schema_id: int
+    topic: str
+    message_encoding: str
+    metadata: dict[str, str]
+
+
+@dataclass
+class Message:
+    channel_id: int
+    sequence: int
+    log_time: int
+    publish_time: int
+    data: bytes
+
+
+@dataclass
+class ChunkIndex:
+    start_ns: int
+    end_ns: int
+    offset: int
+    length: int
+    message_index_offsets: dict[int, int]
+    message_index_length: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+
+@dataclass
+class Statistics:
+    message_count: int
+    chunk_count: int
+    start_ns: int
+    end_ns: int
+    channel_message_counts: dict[int, int]
+
+
+@dataclass
+class Metadata:
+    name: str
+    metadata: dict[str, str]
+
+
+def _parse_header(c: _Cursor) -> Header:
+    return Header(c.string(), c.string())
+
+
+def _parse_schema(c: _Cursor) -> Schema:
+    return Schema(c.u16(), c.string(), c.string(), c.bytes32())
+
+
+def _parse_channel(c: _Cursor) -> Channel:
+    return Channel(c.u16(), c.u16(), c.string(), c.string(), c.string_map())
+
+
+def _parse_chunk_index(c: _Cursor) -> ChunkIndex:
+    start, end, offset, length = c.u64(), c.u64(), c.u64(), c.u64()
+    offsets = c.u16_u64_map()
+    return ChunkIndex(start, end, offset, length, offsets, c.u64(), c.string(), c.u64(), c.u64())
+
+
+def _parse_statistics(c: _Cursor) -> Statistics:
+    count = c.u64()
+    c.u16()
+    c.u32()
+    c.u32()
+    c.u32()
+    chunks = c.u32()
+    start, end = c.u64(), c.u64()
+    return Statistics(count, chunks, start, end, c.u16_u64_map())
+
+
+def _parse_metadata(c: _Cursor) -> Metadata:
+    return Metadata(c.string(), c.string_map())
+
+
+def _parse_message(buf, pos: int, end: int) -> Message:
+    if end - pos < _MESSAGE.size:
+        raise Damaged('message record too short')
+    cid, seq, log, pub = _MESSAGE.unpack_from(buf, pos)
+    return Message(cid, seq, log, pub, bytes(buf[pos + _MESSAGE.size:end]))
+
+
+# -- chunks --
+@dataclass
+class ChunkRef:
+    """Where one chunk record is and what its header says."""
+
+    offset: int              # of the record (its opcode byte)
+    length: int              # of the whole record, opcode and length field included
+    start_ns: int
+    end_ns: int
+    compression: str
+    uncompressed_size: int
+    crc: int
+    data_start: int          # offset of the (compressed) records
+    data_len: int
+
+
+def _chunk_ref(buf, offset: int, size: int) -> ChunkRef:
+    """Parse the chunk record header at ``offset``; ``Damaged`` unless it is plausible."""
+    if offset + _HEAD.size > size:
+        raise Damaged('chunk record cut off')
+    opcode, length = _HEAD.unpack_from(buf, offset)
+    if opcode != OP_CHUNK:
+        raise Damaged('not a chunk record')
+    end = offset + _HEAD.size + length
+    if end > size:
+        raise Damaged('chunk record cut off')
+    c = _Cursor(buf, offset + _HEAD.size, end)
+    start_ns, end_ns, usize, crc = (c.u64(), c.u64(), c.u64(), c.u32())
+    compression = c.string()
+    if compression not in ('', 'zstd', 'lz4'):
+        raise Damaged(f'unknown chunk compression {compression[:20]!r}')
+    data_len = c.u64()
+    if c.pos + data_len != end or start_ns > end_ns or usize > _MAX_CHUNK:
+        raise Damaged('chunk header is inconsistent')
+    if compression == '' and data_len != usize:
+        raise Damaged('chunk sizes disagree')
+    return ChunkRef(offset, end - offset, start_ns, end_ns, compression, usize, crc, c.pos,
+                    data_len)
+
+
+def _decompress(ref: ChunkRef, data: bytes) -> bytes:
+    if ref.compression == '':
+        return data
+    try:
+        if ref.compression == 'zstd':
+            import zstandard
+            out = zstandard.ZstdDecompressor().decompress(
+                data, max_output_size=ref.uncompressed_size)
+        else:
+            import lz4.frame
+            out = lz4.frame.decompress(data)
+    except Exception as err:  # noqa: BLE001 - zstandard and lz4 raise their own types
+        raise ChunkDamaged(f'{ref.compression} data do not decompress '
+                           f'({str(err).splitlines()[0] if str(err) else type(err).__name__})'
+                           ) from None
+    return out
+
+
+def parse_chunk_content(ref: ChunkRef, raw: bytes) -> list:
+    """Return the records (Schema, Channel, Message) of a chunk's compressed bytes.
+
+    ``ChunkDamaged`` when the data do not decompress to the stated size, the CRC (when not 0)
+    does not match, or a record inside does not parse.
+    """
+    data = _decompress(ref, raw)
+    if len(data) != ref.uncompressed_size:
+        raise ChunkDamaged(f'decompresses to {len(data)} bytes, not {ref.uncompressed_size}')
+    if ref.crc and zlib.crc32(data) != ref.crc:
+        raise ChunkDamaged('CRC mismatch')
+    out = []
+    pos, end = 0, len(data)
+    head = _HEAD
+    mstruct = _MESSAGE
+    try:
+        while pos < end:
+            if pos + 9 > end:
+                raise Damaged('record header cut off')
+            opcode, length = head.unpack_from(data, pos)
+            body = pos + 9
+            stop = body + length
+            if stop > end:
+                raise Damaged(f'{op_name(opcode)} record overruns the chunk')
+            if opcode == OP_MESSAGE:
+                if length < mstruct.size:
+                    raise Damaged('message record too short')
+                cid, seq, log, pub = mstruct.unpack_from(data, body)
+                out.append(Message(cid, seq, log, pub, data[body + mstruct.size:stop]))
+            elif opcode == OP_SCHEMA:
+                out.append(_parse_schema(_Cursor(data, body, stop)))
+            elif opcode == OP_CHANNEL:
+                out.append(_parse_channel(_Cursor(data, body, stop)))
+            elif opcode in (OP_HEADER, OP_FOOTER, OP_CHUNK) or opcode == 0 or opcode > 0x0F:
+                if opcode < 0x80:  # 0x80 and up are reserved for user records: skip them
+                    raise Damaged(f'{op_name(opcode)} record inside a chunk')
+            pos = stop
+    except Damaged as err:
+        raise ChunkDamaged(str(err)) from None
+    return out
+
+
+# -- the file --
+@dataclass
+class Layout:
+    """What one file holds, from its summary or from a scan of its data section."""
+
+    header: Header
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    chunks: list[ChunkRef] = field(default_factory=list)
+    loose_messages: list[Message] = field(default_factory=list)   # outside chunks, file order
+    metadata: list[Metadata] = field(default_factory=list)
+    statistics: Statistics | None = None
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    indexed: bool = False      # from a valid summary section
+    complete: bool = False     # the footer and the closing magic are there
+    why_not_indexed: str = ''
+    damage: list[tuple[int, int, str]] = field(default_factory=list)  # (start, end, what)
+    end_offset: int = 0        # end of the last record read in order (scan)
+    size: int = 0
+
+
+def _sqlite(head: bytes) -> bool:
+    return head.startswith(SQLITE_MAGIC)
+
+
+class McapFile:
+    """One MCAP file, memory-mapped read-only. Use as a context manager."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        try:
+            self._fh = open(self.path, 'rb')
+        except OSError as err:
+            raise BagError(f'cannot open ({err.strerror or err})', self.path) from None
+        try:
+            self.size = os.fstat(self._fh.fileno()).st_size
+            if self.size == 0:
+                raise BagError('file is empty: nothing was recorded (or the recorder died '
+                               'before its first write); `kin_ros bag recover` cannot help',
+                               self.path)
+            self.buf = mmap.mmap(self._fh.fileno(), 0, access=mmap.ACCESS_READ)
+        except BaseException:
+            self._fh.close()
+            raise
+        try:
+            self.header, self.header_end = self._check_start()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """Release the map and the file."""
+        buf = getattr(self, 'buf', None)
+        if buf is not None:
+            buf.close()
+            self.buf = None
+        self._fh.close()
+
+    def __enter__(self) -> McapFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def error(self, offset: int | None, what: str, recover_helps: bool) -> BagError:
+        """Return the one-line BagError for damage at ``offset``."""
+        where = f'at byte {offset}: ' if offset is not None else ''
+        hint = ('`kin_ros bag recover` salvages the intact part' if recover_helps else
+                '`kin_ros bag recover` cannot help')
+        return BagError(f'{where}{what}; {hint}', self.path)
+
+    def _check_start(self) -> tuple[Header, int]:
+        buf, size = self.buf, self.size
+        head = bytes(buf[:16])
+        if _sqlite(head):
+            raise BagError('this is a sqlite3 (.db3) rosbag2 bag, not MCAP: kin_ros reads MCAP '
+                           'only; convert it on a full ROS 2 install with `ros2 bag convert -i '
+                           'BAG -o out.yaml` (out.yaml: `output_bags: [{uri: BAG_mcap, '
+                           'storage_id: mcap}]`)', self.path)
+        if head[:len(MAGIC)] != MAGIC:
+            if MAGIC.startswith(head[:len(MAGIC)]) and size < len(MAGIC):
+                raise self.error(0, 'file ends inside the MCAP magic: nothing was recorded',
+                                 False)
+            raise BagError('not an MCAP file (bad magic bytes): pass a .mcap file or a rosbag2 '
+                           'directory recorded with storage mcap', self.path)
+        pos = len(MAGIC)
+        if pos + _HEAD.size > size:
+            raise self.error(pos, 'file ends inside its header: nothing was recorded (the '
+                             'recorder died at once?)', False)
+        opcode, length = _HEAD.unpack_from(buf, pos)
+        if opcode != OP_HEADER:
+            raise self.error(pos, 'the MCAP header record is missing or damaged', False)
+        end = pos + _HEAD.size + length
+        if end > size:
+            if length > 1 << 20:
+                raise self.error(pos, 'the MCAP header record is damaged (bad length)', False)
+            raise self.error(pos, 'file ends inside its header: nothing was recorded (the '
+                             'recorder died at once?)', False)
+        try:
+            header = _parse_header(_Cursor(buf, pos + _HEAD.size, end))
+        except Damaged as err:
+            raise self.error(pos, f'the MCAP header record is damaged ({err})', False) from None
+        return header, end
+
+    # -- layout ------------------------------------------------------------------------------
+    def layout(self) -> Layout:
+        """Return the file's chunks and records outside chunks (see the module docstring)."""
+        layout = Layout(header=self.header, size=self.size)
+        footer = self._footer()
+        if footer is not None:
+            layout.complete = True
+            why = self._read_summary(layout, *footer)
+            if not why:
+                layout.indexed = True
+                return layout
+            layout.why_not_indexed = why
+            summary_schemas, summary_channels = layout.schemas, layout.channels
+            fresh = Layout(header=self.header, size=self.size, complete=True,
+                           why_not_indexed=why)
+            self._scan(fresh)
+            # Channels defined only in a lost chunk are still known from a readable summary.
+            for sid, s in summary_schemas.items():
+                fresh.schemas.setdefault(sid, s)
+            for cid, ch in summary_channels.items():
+                fresh.channels.setdefault(cid, ch)
+            return fresh
+        layout.why_not_indexed = 'no footer'
+        self._scan(layout)
+        return layout
+
+    def _footer(self) -> tuple[int, int, int] | None:
+        buf, size = self.buf, self.size
+        start = size - len(MAGIC) - _FOOTER_LEN
+        if start < self.header_end or bytes(buf[size - len(MAGIC):]) != MAGIC:
+            return None
+        opcode, length = _HEAD.unpack_from(buf, start)
+        if opcode != OP_FOOTER or length != 20:
+            return None
+        summary_start, offsets_start = struct.unpack_from('<QQ', buf, start + 9)
+        crc = _U32.unpack_from(buf, start + 25)[0]
+        return summary_start, crc, start
+
+    def _read_summary(self, layout: Layout, summary_start: int, crc: int, footer: int) -> str:
+        """Fill ``layout`` from the summary section; return '' or why it cannot be used."""
+        buf = self.buf
+        if summary_start == 0:
+            return 'no summary section'
+        if not self.header_end <= summary_start <= footer:
+            return 'the footer points outside the file'
+        if crc and zlib.crc32(buf[summary_start:footer + 25]) != crc:
+            return 'the summary section is damaged (CRC mismatch)'
+        pos = summary_start
+        try:
+            while pos < footer:
+                if pos + 9 > footer:
+                    raise Damaged('record header cut off')
+                opcode, length = _HEAD.unpack_from(buf, pos)
+                body, stop = pos + 9, pos + 9 + length
+                if stop > footer:
+                    raise Damaged(f'{op_name(opcode)} record overruns the summary')
+                c = _Cursor(buf, body, stop)
+                if opcode == OP_SCHEMA:
+                    s = _parse_schema(c)
+                    layout.schemas[s.id] = s
+                elif opcode == OP_CHANNEL:
+                    ch = _parse_channel(c)
+                    layout.channels[ch.id] = ch
+                elif opcode == OP_CHUNK_INDEX:
+                    layout.chunk_indexes.append(_parse_chunk_index(c))
+                elif opcode == OP_STATISTICS:
+                    layout.statistics = _parse_statistics(c)
+                elif opcode == OP_METADATA_INDEX:
+                    offset, mlen = c.u64(), c.u64()
+                    layout.metadata.append(self._metadata_at(offset, mlen))
+                elif opcode in (OP_HEADER, OP_FOOTER, OP_CHUNK, OP_MESSAGE):
+                    raise Damaged(f'{op_name(opcode)} record in the summary')
+                pos = stop
+        except Damaged as err:
+            return f'the summary section is damaged at byte {pos} ({err})'
+        stats = layout.statistics
+        if not layout.chunk_indexes and (stats is None or stats.message_count):
+            return 'no chunk index'
+        for index in layout.chunk_indexes:
+            try:
+                ref = _chunk_ref(buf, index.offset, summary_start)
+            except Damaged:
+                return f'the chunk index points at byte {index.offset}, where no chunk is'
+            if ref.length != index.length:
+                return f'the chunk at byte {index.offset} is not the indexed length'
+            layout.chunks.append(ref)
+        return ''
+
+    def _metadata_at(self, offset: int, length: int) -> Metadata:
+        if offset + length > self.size or length < 9:
+            raise Damaged('metadata index points outside the file')
+        opcode, rlen = _HEAD.unpack_from(self.buf, offset)
+        if opcode != OP_METADATA or 9 + rlen != length:
+            raise Damaged('metadata index points at no metadata record')
+        return _parse_metadata(_Cursor(self.buf, offset + 9, offset + length))
+
+    def _scan(self, layout: Layout) -> None:
+        """Walk the data section record by record, resynchronising on chunks past damage."""
+        buf, size = self.buf, self.size
+        pos = self.header_end
+        layout.end_offset = pos
+        while pos < size:
+            if pos + 9 > size:
+                layout.damage.append((pos, size, 'the file ends inside a record header'))
+                break
+            opcode, length = _HEAD.unpack_from(buf, pos)
+            stop = pos + 9 + length
+            known = 1 <= opcode <= 0x0F or opcode >= 0x80
+            if not known or stop > size:
+                what = ('a record is cut off' if known and length < size else
+                        'unreadable bytes')
+                nxt = self._resync(pos + 1)
+                if nxt is None and known and length < size:
+                    layout.damage.append((pos, size, f'the last record ({op_name(opcode)}) is '
+                                          'cut off'))
+                    break
+                layout.damage.append((pos, nxt if nxt is not None else size, what))
+                if nxt is None:
+                    break
+                pos = nxt
+                continue
+            if opcode == OP_DATA_END or opcode == OP_FOOTER:
+                layout.end_offset = stop
+                break  # the summary section follows: its records repeat what we have
+            try:
+                c = _Cursor(buf, pos + 9, stop)
+                if opcode == OP_CHUNK:
+                    layout.chunks.append(_chunk_ref(buf, pos, size))
+                elif opcode == OP_MESSAGE:
+                    layout.loose_messages.append(_parse_message(buf, pos + 9, stop))
+                elif opcode == OP_SCHEMA:
+                    s = _parse_schema(c)
+                    layout.schemas.setdefault(s.id, s)
+                elif opcode == OP_CHANNEL:
+                    ch = _parse_channel(c)
+                    layout.channels.setdefault(ch.id, ch)
+                elif opcode == OP_METADATA:
+                    layout.metadata.append(_parse_metadata(c))
+                elif opcode == OP_HEADER:
+                    raise Damaged('a second header')
+            except Damaged as err:
+                nxt = self._resync(pos + 1)
+                layout.damage.append((pos, nxt if nxt is not None else size,
+                                      f'damaged {op_name(opcode)} record ({err})'))
+                if nxt is None:
+                    break
+                pos = nxt
+                continue
+            pos = stop
+            layout.end_offset = pos
+
+    def _resync(self, pos: int) -> int | None:
+        """Return the offset of the next chunk record at or after ``pos`` that checks out."""
+        buf, size = self.buf, self.size
+        find = buf.find
+        while True:
+            pos = find(b'\x06', pos)
+            if pos < 0 or pos + 9 > size:
+                return None
+            try:
+                ref = _chunk_ref(buf, pos, size)
+                if ref.data_len >= 0:
+                    parse_chunk_content(ref, bytes(buf[ref.data_start:ref.data_start
+                                                       + ref.data_len]))
+                    return pos
+            except (Damaged, ChunkDamaged):
+                pass
+            pos += 1
+
+    # -- chunk content ---------------------------------------------------------------------------
+    def chunk_records(self, ref: ChunkRef) -> list:
+        """Return the records of one chunk; ``ChunkDamaged`` when it fails a check."""
+        return parse_chunk_content(ref, self.buf[ref.data_start:ref.data_start + ref.data_len])
+
+    def message_index_times(self, index: ChunkIndex) -> dict[int, tuple[int, int, int]]:
+        """Per channel of one indexed chunk: (count, first, last log time); {} if damaged."""
+        out = {}
+        buf = self.buf
+        try:
+            for cid, offset in index.message_index_offsets.items():
+                if offset + 9 > self.size:
+                    return {}
+                opcode, length = _HEAD.unpack_from(buf, offset)
+                if opcode != OP_MESSAGE_INDEX or offset + 9 + length > self.size:
+                    return {}
+                c = _Cursor(buf, offset + 9, offset + 9 + length)
+                if c.u16() != cid:
+                    return {}
+                n = c.u32()
+                if n % 16:
+                    return {}
+                times = [_U64.unpack_from(buf, p)[0] for p in range(c.pos, c.pos + n, 16)]
+                if times:
+                    out[cid] = (len(times), min(times), max(times))
+        except Damaged:
+            return {}
+        return out
+
+
+def iter_chunk_messages(mf: McapFile, ref: ChunkRef) -> Iterator:
+    """Yield the records of one chunk (see ``McapFile.chunk_records``)."""
+    yield from mf.chunk_records(ref)
