@@ -4,13 +4,16 @@ The robot drives a circle of radius R (metres) counter-clockwise at yaw rate OME
 starting at the odom origin facing +x: at time t since the first message,
 ``x = R sin(OMEGA t)``, ``y = R (1 - cos(OMEGA t))``, ``yaw = OMEGA t``, ``v = R OMEGA``.
 
-Topics: ``/odom`` (nav_msgs/Odometry, odom -> base_link), ``/kin/tf`` (the same pose as
-TransformStamped), ``/kin/tf_static`` (transient local: base_link -> laser at x 0.3 and
-base_link -> imu at z 0.1, published once at start). ``pose.covariance[0]`` carries the message
-index, so a recording can be checked for loss.
+Topics: ``/odom`` (nav_msgs/Odometry, odom -> base_link), ``/tf`` (the same pose, one
+transform per tf2_msgs/TFMessage), ``/tf_static`` (transient local, depth 1: one TFMessage with
+base_link -> laser at x 0.3 and base_link -> imu at z 0.1, published once at start), as tf2_ros
+publishes them. ``--legacy-topics`` publishes the transforms as kin_ros did before it moved to
+/tf (the golden recording): one TransformStamped per message on ``/kin/tf`` and
+``/kin/tf_static``. ``pose.covariance[0]`` carries the message index, so a recording can be
+checked for loss.
 
     python drive_publisher.py [--rate 50] [--count 0] [--stamp-base NS] [--wait-subscribers N]
-        [--late-topic-after S]
+        [--late-topic-after S] [--legacy-topics]
 """
 
 import argparse
@@ -26,6 +29,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 RADIUS = 2.0
 OMEGA = 0.5
@@ -49,13 +53,20 @@ def main() -> None:
                         help='header stamp of message 0 in ns (0: the wall clock)')
     parser.add_argument('--wait-subscribers', type=int, default=0)
     parser.add_argument('--late-topic-after', type=float, default=0.0)
+    parser.add_argument('--legacy-topics', action='store_true',
+                        help='/kin/tf and /kin/tf_static, one TransformStamped per message')
     ns = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node('drive_publisher')
     odom_pub = node.create_publisher(Odometry, '/odom', 10)
-    tf_pub = node.create_publisher(TransformStamped, '/kin/tf', 100)
-    static_pub = node.create_publisher(TransformStamped, '/kin/tf_static', QoSProfile(
-        depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+    if ns.legacy_topics:
+        tf_type, tf_topic, static_topic, static_depth = (
+            TransformStamped, '/kin/tf', '/kin/tf_static', 1000)
+    else:
+        tf_type, tf_topic, static_topic, static_depth = TFMessage, '/tf', '/tf_static', 1
+    tf_pub = node.create_publisher(tf_type, tf_topic, 100)
+    static_pub = node.create_publisher(tf_type, static_topic, QoSProfile(
+        depth=static_depth, reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL))
     pubs = (odom_pub, tf_pub, static_pub)
     try:
@@ -65,6 +76,7 @@ def main() -> None:
                 rclpy.spin_once(node, timeout_sec=0.05)
             time.sleep(0.3)  # let the matched readers finish their handshake
         base = ns.stamp_base or time.time_ns()
+        statics = []
         for child, xyz in STATIC:
             ts = TransformStamped()
             _stamp(ts, base)
@@ -72,6 +84,8 @@ def main() -> None:
             ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z = (
                 xyz)
             ts.transform.rotation.w = 1.0
+            statics.append(ts)
+        for ts in statics if ns.legacy_topics else [TFMessage(transforms=statics)]:
             static_pub.publish(ts)
         print('drive_publisher: started', flush=True)
         base = ns.stamp_base or time.time_ns()
@@ -104,7 +118,7 @@ def main() -> None:
             tf.transform.translation.x, tf.transform.translation.y = x, y
             tf.transform.rotation = odom.pose.pose.orientation
             odom_pub.publish(odom)
-            tf_pub.publish(tf)
+            tf_pub.publish(tf if ns.legacy_topics else TFMessage(transforms=[tf]))
             if ns.late_topic_after and late_pub is None and t >= ns.late_topic_after:
                 late_pub = node.create_publisher(String, '/late_chatter', 10)
             if late_pub is not None:

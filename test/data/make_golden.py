@@ -2,8 +2,10 @@
 
 ``drive_publisher.py`` publishes 40 messages per topic at 20 Hz with fixed header stamps
 (1700000000 s + i / 20) while ``mcap_record`` records ``/odom``, ``/kin/tf`` and
-``/kin/tf_static``; the publisher waits until the recorder's subscriptions have matched, so
-nothing is lost. Run from the repository root with the environment the Makefile sets::
+``/kin/tf_static`` (``--legacy-topics``: the golden recording is one made before kin_ros moved
+to ``/tf``, so that old recordings stay tested); the publisher waits until the recorder's
+subscriptions have matched, so nothing is lost. Run from the repository root with the
+environment the Makefile sets::
 
     ROS_DOMAIN_ID=215 .venv/bin/python test/data/make_golden.py [OUT]
 """
@@ -41,8 +43,8 @@ def make(out: Path, bin_dir: Path | None = None, timeout: float = 60.0) -> Path:
             pub = subprocess.run(
                 [sys.executable, str(HERE / 'drive_publisher.py'), '--rate', str(RATE),
                  '--count', str(COUNT), '--stamp-base', str(STAMP_BASE),
-                 '--wait-subscribers', '1'], env=env, timeout=timeout, capture_output=True,
-                text=True)
+                 '--wait-subscribers', '1', '--legacy-topics'], env=env, timeout=timeout,
+                capture_output=True, text=True)
             if pub.returncode != 0:
                 raise RuntimeError(f'drive_publisher failed: {pub.stdout}{pub.stderr}')
             time.sleep(1.0)  # the recorder's last flush

@@ -68,6 +68,22 @@ class Probe:
         self.node.create_subscription(msg_type, topic, received.append, qos)
         return received
 
+    def collect_transforms(self, topic: str = '/tf', *, latched: bool = False) -> list:
+        """Subscribe ``topic`` (``tf2_msgs/TFMessage``); the list fills with its transforms.
+
+        Each message's ``TransformStamped`` items are appended in order, as tf2_ros's listener
+        takes them; ``latched`` reads ``/tf_static`` (transient local) as a late joiner does.
+        """
+        from tf2_msgs.msg import TFMessage
+        qos = QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.RELIABLE,
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                        else DurabilityPolicy.VOLATILE))
+        received: list = []
+        self.node.create_subscription(TFMessage, topic,
+                                      lambda msg: received.extend(msg.transforms), qos)
+        return received
+
     def close(self):
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()

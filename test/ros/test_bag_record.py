@@ -23,7 +23,7 @@ DATA = Path(__file__).resolve().parent.parent / 'data'
 sys.path.insert(0, str(DATA))
 from drive_publisher import OMEGA, RADIUS, pose_at  # noqa: E402
 
-TOPICS = ('/odom', '/kin/tf', '/kin/tf_static')
+TOPICS = ('/odom', '/tf', '/tf_static')
 
 
 def _count(output: str, topic: str) -> int:
@@ -54,10 +54,15 @@ def _check_drive(path):
     s = summary(path)
     stamped_rate = (len(traj.t) - 1) / (traj.t[-1] - traj.t[0])
     assert s.topics['/odom'].rate_hz == pytest.approx(stamped_rate, rel=0.1)
-    assert s.topics['/kin/tf'].count >= s.topics['/odom'].count - 1
-    # Latched static transforms published before the recorder started were recorded.
-    assert s.topics['/kin/tf_static'].count == 2
-    assert s.topics['/kin/tf_static'].qos_profiles[0]['durability'] == 'transient_local'
+    # Every pose also went out on /tf (from the first /tf message on: with -a the recorder may
+    # subscribe the two topics a few messages apart).
+    tf_first = s.topics['/tf'].first_ns
+    assert s.topics['/tf'].count >= sum(1 for _, lt, _ in odom if lt >= tf_first) - 1
+    assert s.topics['/tf'].type == 'tf2_msgs/msg/TFMessage'
+    # The latched static message (both transforms) published before the recorder started
+    # was recorded.
+    assert s.topics['/tf_static'].count == 1
+    assert s.topics['/tf_static'].qos_profiles[0]['durability'] == 'transient_local'
     buf = buffer_from_bag(path)
     k = len(traj.t) // 2
     stamp_ns = int(traj.stamp_ns[k])
@@ -95,7 +100,7 @@ def test_record_with_signals_and_recover(spawn, tmp_path):
     all_bag = tmp_path / 'all'
     meta = yaml.safe_load((all_bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     s = _check_drive(all_bag)
-    assert s.complete and {'/odom', '/kin/tf', '/kin/tf_static', '/late_chatter'} <= set(s.topics)
+    assert s.complete and {'/odom', '/tf', '/tf_static', '/late_chatter'} <= set(s.topics)
     assert '/rosout' not in s.topics
     assert meta['message_count'] == s.message_count
     late = [m.data for _, m, _ in read_messages(all_bag, ['/late_chatter'])]

@@ -17,7 +17,7 @@ from procs import executable
 
 V_CMD = 0.4   # m/s
 W_CMD = 0.5   # rad/s
-TOPICS = ('/odom', '/kin/tf', '/joint_states', '/cmd_vel')
+TOPICS = ('/odom', '/tf', '/joint_states', '/cmd_vel')
 
 
 def _count(output: str, topic: str) -> int:

@@ -3,7 +3,6 @@
 from pathlib import Path
 import signal
 
-from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 import pytest
 
@@ -23,7 +22,7 @@ def test_replay_interrupted_while_publishing(spawn, probe, sig):
 
 
 def test_static_transform_publisher_interrupted(spawn, probe):
-    got = probe.collect(TransformStamped, '/kin/tf_static', latched=True)
+    got = probe.collect_transforms('/tf_static', latched=True)
     proc = spawn([executable('static_transform_publisher'), '--x', '1', '--frame-id', 'a',
                   '--child-frame-id', 'b'])
     assert wait_for(lambda: got, timeout=20), spawn.output(proc)

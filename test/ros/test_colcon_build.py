@@ -6,7 +6,6 @@ import shutil
 import subprocess
 import sys
 
-from geometry_msgs.msg import TransformStamped
 import pytest
 import setuptools  # noqa: F401 - colcon's ament_python build needs it in this interpreter
 
@@ -61,7 +60,7 @@ def test_ament_index_and_package_xml_installed(workspace):
 
 def test_installed_executable_starts_and_publishes(workspace, spawn, probe):
     """What `source install/setup.bash; ros2 run kin_ros static_transform_publisher` does."""
-    got = probe.collect(TransformStamped, '/kin/tf_static', latched=True)
+    got = probe.collect_transforms('/tf_static', latched=True)
     script = ('source install/setup.bash && '
               'python3 -c "import kin_ros; print(\'kin_ros from\', kin_ros.__file__)" && '
               'exec install/kin_ros/lib/kin_ros/static_transform_publisher --x 1.5 --yaw 0.5 '

@@ -89,7 +89,8 @@ def test_demo_records_answers_and_summarises(spawn, tmp_path):
         assert 5.0 < odom.rate_hz < 55.0, odom
         span_s = (odom.last_ns - odom.first_ns) * 1e-9
         assert span_s > 8.0 and odom.count == pytest.approx(odom.rate_hz * span_s, rel=0.05), odom
-    statics = {m.child_frame_id for _, m, _ in read_messages(out, ['/kin/tf_static'])}
+    statics = {t.child_frame_id for _, m, _ in read_messages(out, ['/tf_static'])
+               for t in m.transforms}
     assert statics == {'robot1/odom', 'car1/odom', 'robot1/camera'}
 
     # The lecture's question, once a second, agrees with an offline lookup on the recording.
@@ -200,7 +201,7 @@ def test_demo_yaml_scene_matches_its_question():
     assert patterns == {'robot1': 'figure_eight', 'car1': 'lane_change'}
     assert (SETTINGS.source, SETTINGS.target) == ('robot1/camera', 'car1/base_link')
     assert {f'/{r}/{t}' for r in SETTINGS.robots for t in ('odom', 'joint_states', 'cmd_vel')} \
-        | {'/kin/tf', '/kin/tf_static'} <= set(SETTINGS.record)
+        | {'/tf', '/tf_static'} <= set(SETTINGS.record)
     assert SETTINGS.duration < 60
     with pytest.raises(SystemExit):
         parse_command_line(['--duration', '0'])

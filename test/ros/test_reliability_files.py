@@ -28,7 +28,7 @@ from conftest import wait_for
 from procs import executable
 from reliability_log import S, record
 
-TOPICS = ('/odom', '/kin/tf', '/joint_states')
+TOPICS = ('/odom', '/tf', '/joint_states')
 
 
 def kin_ros(*args) -> subprocess.CompletedProcess:

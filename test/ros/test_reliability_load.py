@@ -118,17 +118,19 @@ def test_soak_recording_5000_messages_per_second_for_60_s(spawn, tmp_path):
     _check_recording(spawn, tmp_path, max(60.0 * SCALE, 3.0))
 
 
-# Publishes `frames` frames world -> f<i> per step, stamps advancing 1/rate s per step from
+# Publishes `frames` frames world -> f<i> per step (one TFMessage of them all, as
+# robot_state_publisher does), stamps advancing 1/rate s per step from
 # the wall-clock time of start-up, `speed` times faster than real time, for `sim` seconds.
 FRAMES = r"""
 import math, sys, time, rclpy
 from geometry_msgs.msg import TransformStamped
+from tf2_msgs.msg import TFMessage
 from kin_ros.ros.qos import TF_TOPIC, tf_qos
 sim_s, frames, rate, speed = (float(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]),
                               float(sys.argv[4]))
 rclpy.init()
 node = rclpy.create_node('frames_publisher')
-pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
+pub = node.create_publisher(TFMessage, TF_TOPIC, tf_qos())
 while pub.get_subscription_count() < 1:
     time.sleep(0.01)
 msgs = []
@@ -150,7 +152,7 @@ for k in range(steps):
     for m in msgs:
         m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
         m.transform.translation.x = k / rate
-        pub.publish(m)
+    pub.publish(TFMessage(transforms=msgs))
     if k % int(rate) == 0:
         print(f'step {k}', flush=True)
 print(f'done {steps * frames} in {time.monotonic() - start:.1f} s', flush=True)

@@ -1,7 +1,7 @@
 """Reliability of the transform transport: bad messages, dying publishers, clocks jumping back.
 
 The subjects are real processes with a ``TransformListener`` (``tf_echo``) beside a listener in
-the test process: every bad message on ``/kin/tf`` must be refused and logged with its reason,
+the test process: every bad message on ``/tf`` must be refused and logged with its reason,
 the process must keep running, and what the listeners hold must be exactly the good data.
 """
 
@@ -16,6 +16,7 @@ from nav_msgs.msg import Odometry
 import pytest
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.ros import Buffer, TransformListener
 from kin_ros.ros.conversions import ns_to_time_msg, time_msg_to_ns
@@ -36,6 +37,19 @@ def msg(parent: str, child: str, stamp_ns: int, xyz=(0.0, 0.0, 0.0),
     t.x, t.y, t.z = (float(v) for v in xyz)
     r.w, r.x, r.y, r.z = (float(v) for v in wxyz)
     return m
+
+
+class TfPublisher:
+    """Publish each ``TransformStamped`` as a one-transform ``TFMessage`` on ``topic``."""
+
+    def __init__(self, node, topic: str, qos):
+        self.pub = node.create_publisher(TFMessage, topic, qos)
+
+    def publish(self, m: TransformStamped) -> None:
+        self.pub.publish(TFMessage(transforms=[m]))
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
 
 
 def last_echo(text: str) -> tuple[str, list[float]] | None:
@@ -82,8 +96,8 @@ def test_bad_transforms_are_refused_logged_and_change_nothing(spawn, probe):
     buffer = Buffer(node=node)
     TransformListener(buffer, node)
     echo = spawn([executable('tf_echo'), 'odom', 'laser', '--rate', '20'])
-    pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
-    static_pub = node.create_publisher(TransformStamped, TF_STATIC_TOPIC, tf_static_qos())
+    pub = TfPublisher(node, TF_TOPIC, tf_qos())
+    static_pub = TfPublisher(node, TF_STATIC_TOPIC, tf_static_qos())
     assert wait_for(lambda: pub.get_subscription_count() >= 2, 30), spawn.output(echo)
     t0 = time.time_ns()
     static_pub.publish(msg('base_link', 'laser', 0, (0.0, 0.0, 0.5)))
@@ -134,7 +148,7 @@ def test_bad_transforms_are_refused_logged_and_change_nothing(spawn, probe):
         assert core.lookup_transform('odom', 'laser', stamp).translation_xyz == (x, 0.0, 0.5)
     assert wait_for(lambda: sum(core.rejection_counts.values()) == len(bad) + 2, 20), \
         core.rejection_counts
-    record('transforms', 'bad TransformStamped on /kin/tf into tf_echo and a listener: '
+    record('transforms', 'bad TransformStamped on /tf into tf_echo and a listener: '
            'NaN/inf, zero/norm-2/norm-1e300 quaternions, empty and "/" ids, self, cycle, '
            'stamps in 2038, 1970 and before 1970, static<->dynamic switch; out-of-order, '
            'duplicate and "/"-prefixed good data',
@@ -146,7 +160,7 @@ def test_ten_thousand_frames_through_the_listener(probe):
     node = probe.node
     buffer = Buffer(node=node)
     TransformListener(buffer, node)
-    pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
+    pub = TfPublisher(node, TF_TOPIC, tf_qos())
     assert wait_for(lambda: pub.get_subscription_count() >= 1, 30)
     n, t0 = 10_000, time.time_ns()
     # Batches no bigger than the subscription's keep-last depth, so that none is overwritten.
@@ -160,7 +174,7 @@ def test_ten_thousand_frames_through_the_listener(probe):
     for i in (0, 1234, 9999):
         got = buffer.core.lookup_transform('frame_0', f'frame_{i}', t0).translation_xyz
         assert got == pytest.approx((i * 0.001, 0.0, 0.0), abs=1e-12)
-    record('transforms', '10,000 distinct frames through /kin/tf into one listener',
+    record('transforms', '10,000 distinct frames through /tf into one listener',
            f'{n} messages in {elapsed:.1f} s', 'none')
 
 
@@ -222,8 +236,8 @@ def test_publishers_that_die_and_restart(spawn, probe):
 def test_clock_jump_back_clears_the_dynamic_buffer_of_a_running_node(spawn, probe):
     node = probe.node
     clock = node.create_publisher(Clock, '/clock', 10)
-    pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
-    static_pub = node.create_publisher(TransformStamped, TF_STATIC_TOPIC, tf_static_qos())
+    pub = TfPublisher(node, TF_TOPIC, tf_qos())
+    static_pub = TfPublisher(node, TF_STATIC_TOPIC, tf_static_qos())
     echo = spawn([executable('tf_echo'), 'odom', 'laser', '--rate', '10', '--ros-args',
                   '-p', 'use_sim_time:=true'])
     assert wait_for(lambda: pub.get_subscription_count() >= 1
@@ -271,7 +285,7 @@ def test_old_transforms_arriving_after_the_clock_jumped_back_do_not_block(spawn,
     """
     node = probe.node
     clock = node.create_publisher(Clock, '/clock', 10)
-    pub = node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
+    pub = TfPublisher(node, TF_TOPIC, tf_qos())
     echo = spawn([executable('tf_echo'), 'odom', 'base_link', '--rate', '10', '--ros-args',
                   '-p', 'use_sim_time:=true'])
     assert wait_for(lambda: pub.get_subscription_count() >= 1
@@ -299,7 +313,7 @@ def test_tf_monitor_reports_only_the_accepted_transforms(spawn, probe):
     Before the fix, refused transforms reached its statistics: frames '' and 'laser' (parent
     '/') were listed, and base_link's rate (0 Hz) and delays (1.8e9 s) came from garbage stamps.
     """
-    pub = probe.node.create_publisher(TransformStamped, TF_TOPIC, tf_qos())
+    pub = TfPublisher(probe.node, TF_TOPIC, tf_qos())
     mon = spawn([executable('tf_monitor'), '-t', '4'])
     assert wait_for(lambda: pub.get_subscription_count() >= 1, 30), spawn.output(mon)
     t0 = time.time_ns()

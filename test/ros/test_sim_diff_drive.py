@@ -7,7 +7,7 @@ import math
 import threading
 import time
 
-from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
@@ -16,7 +16,6 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from kin_ros.models import integrate, wrap_angle
-from kin_ros.ros.qos import tf_qos
 
 from conftest import wait_for
 from procs import executable
@@ -96,8 +95,7 @@ def set_params(probe, node_name, **values):
 def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
     odoms = probe.collect(Odometry, 'odom')
     joints = probe.collect(JointState, 'joint_states')
-    tfs = []
-    probe.node.create_subscription(TransformStamped, '/kin/tf', tfs.append, tf_qos())
+    tfs = probe.collect_transforms('/tf')
     sim = spawn([executable('diff_drive_sim'), '--ros-args',
                  '-p', 'cmd_vel_timeout:=0.3', '-p', 'initial_pose:=[1.0, 2.0, 0.5]',
                  '-p', 'pose_covariance_diagonal:=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]',
@@ -136,7 +134,7 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
         assert wheel, [list(j.velocity) for j in joints[-3:]]
         assert list(wheel[-1].name) == ['left_wheel_joint', 'right_wheel_joint']
         assert abs(wheel[-1].velocity[1] - 2.075) < 1e-9
-        # The transform on /kin/tf is the odometry pose at the same stamp.
+        # The transform on /tf is the odometry pose at the same stamp.
         # (It travels on another topic, so it may arrive a little after the odometry.)
         key = (b.header.stamp.sec, b.header.stamp.nanosec)
         assert wait_for(lambda: any((t.header.stamp.sec, t.header.stamp.nanosec) == key

@@ -4,10 +4,10 @@ import math
 from pathlib import Path
 import sys
 
-from geometry_msgs.msg import TransformStamped
 import numpy as np
 import pytest
 from rclpy.time import Time
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.ros import Buffer, StaticTransformBroadcaster, TransformListener
@@ -39,7 +39,7 @@ def test_publisher_started_before_the_listener(spawn, probe):
     stp = spawn([executable('static_transform_publisher'), '--x', '1.5', '--y', '-0.25',
                  '--z', '0.3', '--roll', '0.1', '--pitch', '-0.2', '--yaw', '0.5',
                  '--frame-id', 'base_link', '--child-frame-id', 'laser'])
-    seen = probe.collect(TransformStamped, '/kin/tf_static', latched=True)
+    seen = probe.collect_transforms('/tf_static', latched=True)
     assert wait_for(lambda: seen, 20), spawn.output(stp)   # it is up and has published
     buffer, _ = _listen(probe)                             # a listener joining late
     assert wait_for(lambda: buffer.can_transform('base_link', 'laser', Time()), 20)
@@ -64,7 +64,7 @@ def test_publisher_started_after_the_listener_with_a_quaternion(spawn, probe):
 
 
 def test_fifty_static_frames_reach_a_late_listener(spawn, probe):
-    seen = probe.collect(TransformStamped, '/kin/tf_static', latched=True)
+    seen = probe.collect_transforms('/tf_static', latched=True)
     helper = spawn([sys.executable, HELPER, 'static', '50'])
     assert wait_for(lambda: len({m.child_frame_id for m in seen}) == 50, 30), \
         spawn.output(helper)
@@ -103,17 +103,21 @@ def test_quaternion_and_rpy_together_is_an_error(spawn):
     assert '--child-frame-id' in spawn.output(proc)
 
 
-def test_resent_child_is_updated_and_history_outgrows_the_depth(probe):
-    """Re-sending a child replaces it; more sends than the depth still reach a late listener."""
-    broadcaster = StaticTransformBroadcaster(probe.node, depth=4)
+def test_resent_child_is_updated_and_one_latched_message_holds_them_all(probe):
+    """Re-sending a child replaces it in place; a late subscriber gets one message of all."""
+    broadcaster = StaticTransformBroadcaster(probe.node)
     for i in range(10):
         broadcaster.send_transform(to_transform_stamped(
             Transform(None, [float(i), 0.0, 0.0]), 'root', f'leaf_{i}', 0))
     for value in (1.0, 2.0, 3.0):   # three updates of one child
         broadcaster.sendTransform(to_transform_stamped(
             Transform(None, [0.0, value, 0.0]), 'root', 'leaf_0', 0))
-    assert len(broadcaster.transforms) == 10
-    assert broadcaster.depth >= 10
+    assert [t.child_frame_id for t in broadcaster.transforms] == [f'leaf_{i}' for i in range(10)]
+    assert broadcaster.pub_tf.qos_profile.depth == 1
+    latched = probe.collect(TFMessage, '/tf_static', latched=True)   # a late subscriber
+    assert wait_for(lambda: latched, 20)
+    assert [t.child_frame_id for t in latched[0].transforms] == [f'leaf_{i}' for i in range(10)]
+    assert latched[0].transforms[0].transform.translation.y == 3.0
     buffer, _ = _listen(probe)
     names = [f'leaf_{i}' for i in range(10)]
     assert wait_for(lambda: all(buffer.can_transform('root', n, Time()) for n in names), 20)

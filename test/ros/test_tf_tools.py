@@ -80,7 +80,7 @@ def test_tf_echo_prints_the_published_transform(spawn):
 
 def test_tf_echo_of_moving_frame_matches_its_stamp(spawn):
     """Both ends remapped to /robot/tf: the tool follows the remap like any node."""
-    remap = ['--ros-args', '-r', '/kin/tf:=/robot/tf']
+    remap = ['--ros-args', '-r', '/tf:=/robot/tf']
     spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'] + remap)
     code, out = _run(spawn, [executable('tf_echo'), 'odom', 'base_link', '--once',
                              '--precision', '8', '--timeout', '30'] + remap)
