@@ -1,0 +1,222 @@
+"""The rclpy side shared by the ``kin_ros topic|node|param`` commands.
+
+``CliNode`` is ros2cli's ``DirectNode`` without a daemon: a hidden node (``_kin_ros_cli_<pid>``)
+in a context of its own, spun by the command's thread, that first waits for discovery: for
+``--spin-time`` seconds and then until the graph stops changing (at most a few seconds more),
+or, when the command names a topic or node, until that one appears. QoS options are
+ros2cli's ``--qos-*``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import time
+from typing import Any, Callable
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSPresetProfiles,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.signals import SignalHandlerOptions
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from rclpy.validate_full_topic_name import validate_full_topic_name
+
+from kin_ros.commands.common import CommandError, absolute_node_name, unknown
+
+__all__ = ['CliNode', 'qos_from_args', 'adapt_qos', 'DEFAULT_SPIN_TIME', 'GRAPH_TIMEOUT']
+
+#: ros2cli's ``--spin-time`` default (seconds of discovery before a list is printed).
+DEFAULT_SPIN_TIME = 0.5
+#: How long a command waits for a named topic or node to appear before it gives up (s).
+GRAPH_TIMEOUT = 5.0
+#: The graph counts as settled when it has not changed for this long (s).
+SETTLE_TIME = 0.5
+#: Without a daemon, discovery of the other participants takes about half a second on this
+#: machine (more under load): a list waits at least this long from start-up (s).
+MIN_DISCOVERY = 1.0
+
+
+class CliNode:
+    """A hidden command-line node in its own context; ``with CliNode(args) as cli: ...``."""
+
+    def __init__(self, args: argparse.Namespace | None = None, *, name: str | None = None):
+        self.spin_time = float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME) or 0.0)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            self.node: Node = rclpy.create_node(
+                name or f'_kin_ros_cli_{os.getpid()}', context=self.context,
+                start_parameter_services=False, enable_rosout=False)
+        except Exception:
+            rclpy.try_shutdown(context=self.context)
+            raise
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._started = time.monotonic()
+
+    def __enter__(self) -> 'CliNode':
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.context)
+
+    # Spinning.
+    def spin_once(self, timeout: float = 0.1) -> None:
+        """Run at most one callback, waiting up to ``timeout`` seconds."""
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float | None) -> bool:
+        """Spin until ``done()`` or ``timeout`` seconds (None: forever); return ``done()``."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not done():
+            if not self.context.ok():
+                return done()
+            left = 0.1 if deadline is None else min(0.1, deadline - time.monotonic())
+            if left <= 0:
+                return done()
+            self.spin_once(left)
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds``."""
+        self.spin_until(lambda: False, seconds)
+
+    def spin_future(self, future: Any, timeout: float | None) -> bool:
+        """Spin until ``future`` is done or ``timeout`` seconds pass; return whether done."""
+        return self.spin_until(future.done, timeout)
+
+    # Discovery.
+    def _snapshot(self) -> tuple:
+        n = self.node
+        return (tuple(sorted(n.get_node_names_and_namespaces())),
+                tuple(sorted((t, tuple(ts)) for t, ts in n.get_topic_names_and_types())),
+                tuple(sorted((t, tuple(ts)) for t, ts in n.get_service_names_and_types())))
+
+    def settle(self, limit: float = 3.0) -> None:
+        """Spin until discovery looks done.
+
+        That is ``--spin-time`` (at least ``MIN_DISCOVERY``) from start-up, then until another
+        node has been seen and the graph has not changed for ``SETTLE_TIME``, at most ``limit``
+        seconds more (an empty graph waits the whole ``limit``).
+        """
+        wait = max(self.spin_time, MIN_DISCOVERY)
+        self.spin_for(max(0.0, self._started + wait - time.monotonic()))
+        deadline = time.monotonic() + limit
+        last = self._snapshot()
+        stable_since = time.monotonic()
+        while time.monotonic() < deadline:
+            if len(last[0]) > 1 and time.monotonic() - stable_since >= SETTLE_TIME:
+                return
+            self.spin_for(0.05)
+            now = self._snapshot()
+            if now != last:
+                last, stable_since = now, time.monotonic()
+
+    def wait_for(self, present: Callable[[], bool], timeout: float = GRAPH_TIMEOUT) -> bool:
+        """Spin until ``present()`` (something named appeared) or ``timeout``; return it."""
+        return self.spin_until(present, timeout)
+
+    # Names.
+    def expand_topic(self, topic: str) -> str:
+        """Return the absolute name of ``topic`` (relative names are in ``/``)."""
+        try:
+            name = expand_topic_name(topic, self.node.get_name(), self.node.get_namespace())
+            validate_full_topic_name(name)
+        except Exception as err:  # noqa: BLE001 - rclpy raises several types for bad names
+            raise CommandError(f"Invalid topic name '{topic}': {err}") from None
+        return name
+
+    def topic_types(self, include_hidden: bool = True) -> dict[str, list[str]]:
+        """Return every topic on the graph and its types."""
+        return {t: list(ts) for t, ts in self.node.get_topic_names_and_types()
+                if include_hidden or not topic_or_service_is_hidden(t)}
+
+    def node_names(self, include_hidden: bool = False) -> list[str]:
+        """Return the full names (``/ns/name``) of the nodes on the graph, sorted."""
+        names = []
+        for name, ns in self.node.get_node_names_and_namespaces():
+            if not name or (not include_hidden and name.startswith('_')):
+                continue
+            names.append(ns + ('' if ns.endswith('/') else '/') + name)
+        return sorted(names)
+
+    def require_topic(self, topic: str, wait: float = GRAPH_TIMEOUT) -> tuple[str, list[str]]:
+        """Return ``(absolute name, types)`` of a topic on the graph, waiting up to ``wait``.
+
+        An unknown topic is a ``CommandError`` naming the close topics that exist.
+        """
+        name = self.expand_topic(topic)
+        if not self.wait_for(lambda: name in self.topic_types(), wait):
+            raise unknown('topic', name, self.topic_types(include_hidden=False))
+        return name, self.topic_types()[name]
+
+    def require_node(self, node_name: str, wait: float = GRAPH_TIMEOUT,
+                     include_hidden: bool = True) -> str:
+        """Return the absolute name of a node on the graph (waiting up to ``wait`` for it)."""
+        full = absolute_node_name(node_name)
+        if not self.wait_for(lambda: full in self.node_names(include_hidden), wait):
+            raise unknown('node', full, self.node_names())
+        return full
+
+
+# --- QoS ---------------------------------------------------------------------------------------
+
+def _explicit(args: argparse.Namespace) -> bool:
+    return any(getattr(args, k, None) is not None
+               for k in ('qos_depth', 'qos_history', 'qos_reliability', 'qos_durability'))
+
+
+def qos_from_args(args: argparse.Namespace) -> QoSProfile:
+    """Return the preset ``--qos-profile`` with the explicit ``--qos-*`` settings applied."""
+    # The presets are shared objects: change a copy.
+    profile = copy.copy(QoSPresetProfiles.get_from_short_key(args.qos_profile))
+    if args.qos_history is not None:
+        profile.history = HistoryPolicy.get_from_short_key(args.qos_history)
+    if args.qos_reliability is not None:
+        profile.reliability = ReliabilityPolicy.get_from_short_key(args.qos_reliability)
+    if args.qos_durability is not None:
+        profile.durability = DurabilityPolicy.get_from_short_key(args.qos_durability)
+    if args.qos_depth is not None:
+        if args.qos_depth < 0:
+            raise CommandError(f'--qos-depth must be >= 0, got {args.qos_depth}')
+        profile.depth = args.qos_depth
+    return profile
+
+
+def adapt_qos(cli: CliNode, topic: str, args: argparse.Namespace) -> QoSProfile:
+    """Return the subscription QoS of ``ros2 topic echo``.
+
+    With explicit ``--qos-*`` settings, those. Otherwise the profile, made reliable if every
+    publisher offers reliable and transient-local if every publisher is, so that it matches
+    all of them and receives latched messages (ros2cli's QoS auto-detection).
+    """
+    profile = qos_from_args(args)
+    if _explicit(args):
+        return profile
+    infos = cli.node.get_publishers_info_by_topic(topic)
+    if not infos:
+        return profile
+    profile.reliability = (ReliabilityPolicy.RELIABLE if all(
+        i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        else ReliabilityPolicy.BEST_EFFORT)
+    profile.durability = (DurabilityPolicy.TRANSIENT_LOCAL if all(
+        i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        else DurabilityPolicy.VOLATILE)
+    return profile
