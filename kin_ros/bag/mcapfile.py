@@ -527,57 +527,66 @@ class McapFile:
         return _parse_metadata(_Cursor(self.buf, offset + 9, offset + length))
 
     def _scan(self, layout: Layout) -> None:
-        """Walk the data section record by record, resynchronising on chunks past damage."""
+        """Walk the data section record by record, resynchronising on chunks past damage.
+
+        When a record does not parse, the damage may have begun in the length field of the
+        record before it (a length that now points into the middle of later records), so the
+        search for the next intact chunk starts just after the start of that record.
+        """
         buf, size = self.buf, self.size
         pos = self.header_end
+        last = pos - 1          # start of the last record taken (the search restarts after it)
         layout.end_offset = pos
         while pos < size:
             if pos + 9 > size:
-                layout.damage.append((pos, size, 'the file ends inside a record header'))
-                break
+                nxt = self._resync(last + 1)
+                if nxt is None:
+                    layout.damage.append((pos, size, 'the file ends inside a record header'))
+                    break
+                layout.damage.append((pos, nxt, 'unreadable bytes'))
+                pos = last = nxt
+                continue
             opcode, length = _HEAD.unpack_from(buf, pos)
             stop = pos + 9 + length
             known = 1 <= opcode <= 0x0F or opcode >= 0x80
-            if not known or stop > size:
-                what = ('a record is cut off' if known and length < size else
-                        'unreadable bytes')
-                nxt = self._resync(pos + 1)
-                if nxt is None and known and length < size:
-                    layout.damage.append((pos, size, f'the last record ({op_name(opcode)}) is '
-                                          'cut off'))
-                    break
-                layout.damage.append((pos, nxt if nxt is not None else size, what))
-                if nxt is None:
-                    break
-                pos = nxt
-                continue
-            if opcode == OP_DATA_END or opcode == OP_FOOTER:
+            problem = ''
+            if not known:
+                problem = 'unreadable bytes'
+            elif stop > size:
+                problem = f'the last record ({op_name(opcode)}) is cut off'
+            elif opcode in (OP_DATA_END, OP_FOOTER):
                 layout.end_offset = stop
                 break  # the summary section follows: its records repeat what we have
-            try:
-                c = _Cursor(buf, pos + 9, stop)
-                if opcode == OP_CHUNK:
-                    layout.chunks.append(_chunk_ref(buf, pos, size))
-                elif opcode == OP_MESSAGE:
-                    layout.loose_messages.append(_parse_message(buf, pos + 9, stop))
-                elif opcode == OP_SCHEMA:
-                    s = _parse_schema(c)
-                    layout.schemas.setdefault(s.id, s)
-                elif opcode == OP_CHANNEL:
-                    ch = _parse_channel(c)
-                    layout.channels.setdefault(ch.id, ch)
-                elif opcode == OP_METADATA:
-                    layout.metadata.append(_parse_metadata(c))
-                elif opcode == OP_HEADER:
-                    raise Damaged('a second header')
-            except Damaged as err:
-                nxt = self._resync(pos + 1)
-                layout.damage.append((pos, nxt if nxt is not None else size,
-                                      f'damaged {op_name(opcode)} record ({err})'))
+            else:
+                try:
+                    c = _Cursor(buf, pos + 9, stop)
+                    if opcode == OP_CHUNK:
+                        layout.chunks.append(_chunk_ref(buf, pos, size))
+                    elif opcode == OP_MESSAGE:
+                        layout.loose_messages.append(_parse_message(buf, pos + 9, stop))
+                    elif opcode == OP_SCHEMA:
+                        s = _parse_schema(c)
+                        layout.schemas.setdefault(s.id, s)
+                    elif opcode == OP_CHANNEL:
+                        ch = _parse_channel(c)
+                        layout.channels.setdefault(ch.id, ch)
+                    elif opcode == OP_METADATA:
+                        layout.metadata.append(_parse_metadata(c))
+                    elif opcode == OP_HEADER:
+                        raise Damaged('a second header')
+                except Damaged as err:
+                    problem = f'damaged {op_name(opcode)} record ({err})'
+            if problem:
+                nxt = self._resync(last + 1)
+                if nxt is not None and nxt <= pos and layout.chunks and (
+                        layout.chunks[-1].offset >= nxt):
+                    nxt = self._resync(pos + 1)
+                layout.damage.append((pos, nxt if nxt is not None else size, problem))
                 if nxt is None:
                     break
-                pos = nxt
+                pos = last = nxt
                 continue
+            last = pos
             pos = stop
             layout.end_offset = pos
 

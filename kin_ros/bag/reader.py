@@ -210,12 +210,19 @@ class _File:
         pending: list[tuple[Message, Channel]] = []
         channels, schemas = self.channels, self.schemas
         n = len(chunks)
+        # Damage that copies bytes can duplicate a whole chunk elsewhere; a recorder never
+        # writes the same chunk (times, size, CRC) twice, so a second one is read once only.
+        done: set[tuple[int, int, int, int]] = set()
         for i, ref in enumerate(chunks):
+            key = (ref.start_ns, ref.end_ns, ref.uncompressed_size, ref.crc)
+            if ref.crc and key in done:
+                continue
             try:
                 records = self.mf.chunk_records(ref)
             except ChunkDamaged as err:
                 self.lost_chunks.append((ref.offset, str(err), self._chunk_count(ref.offset)))
                 continue
+            done.add(key)
             fresh = []
             last = -1
             ordered = True
