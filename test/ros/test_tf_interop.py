@@ -9,6 +9,7 @@ must take what it sends, also when either side joins late.
 import json
 import math
 from pathlib import Path
+import subprocess
 import sys
 
 import numpy as np
@@ -16,6 +17,8 @@ import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.time import Time
 
+from kin_ros.bag import buffer_from_bag, summary
+from kin_ros.bag.offline import transforms_in
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.ros import (
     Buffer,
@@ -191,3 +194,30 @@ def test_plain_dynamic_chain_of_ten_per_message_into_kin_ros(spawn, probe):
     assert chain.translation[:2] == pytest.approx(position, abs=1e-12)
     assert chain.rotation.to_rpy()[2] == pytest.approx(math.remainder(heading, math.tau),
                                                        abs=1e-12)
+
+
+# -- recordings made before the move ---------------------------------------------------------
+
+
+def test_old_recording_converted_by_export_tf2_replays_onto_tf(spawn, probe, tmp_path):
+    """The golden recording has /kin/tf (TransformStamped); export-tf2 makes it /tf again."""
+    golden = REPO / 'test' / 'data' / 'golden_drive'
+    out = tmp_path / 'converted'
+    done = subprocess.run([executable('kin_ros'), 'bag', 'export-tf2', str(golden), str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    topics = summary(out).topics
+    assert topics['/tf'].type == topics['/tf_static'].type == 'tf2_msgs/msg/TFMessage'
+    assert '/kin/tf' not in topics and '/kin/tf_static' not in topics
+    old = buffer_from_bag(golden)
+    stamps = [stamp for *_, stamp, _ in transforms_in(golden, ['/kin/tf'])]
+    buffer = Buffer(node=probe.node)
+    TransformListener(buffer, probe.node)
+    play = spawn([executable('mcap_replay'), out, '--topics', '/tf', '/tf_static',
+                  '--wait-for-subscribers', '1', '--no-progress'], name='mcap_replay')
+    last = Time(nanoseconds=stamps[-1])
+    assert wait_for(lambda: buffer.can_transform('odom', 'laser', last), 30), spawn.output(play)
+    for stamp_ns in (stamps[0], stamps[len(stamps) // 2], stamps[-1]):
+        live = _lookup(buffer, 'odom', 'laser', Time(nanoseconds=stamp_ns))
+        offline = old.lookup_transform('odom', 'laser', stamp_ns).transform
+        assert np.allclose(live.matrix(), offline.matrix(), atol=1e-12)
