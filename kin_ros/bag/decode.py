@@ -74,6 +74,7 @@ def _installed(type_name: str) -> Callable[[bytes], Any] | None:
 def _dynamic(name: str, text: str) -> Callable[[bytes], Any]:
     from mcap_ros2._dynamic import generate_dynamic
     package, _, short = split_type_name(name)
+    short = short.replace('_', '')   # Name_Event: rosidl's parser takes no '_' in a name
     decoders = generate_dynamic(f'{package}/msg/{short}', text)
     return decoders[f'{package}/msg/{short}']
 
@@ -101,10 +102,11 @@ def service_event_definition(event_type: str, schema_text: str) -> str:
     if len(parts) != 2:
         raise Undecodable('the .srv text has no --- line between request and response')
     request, response = parts
-    out = [f'service_msgs/ServiceEventInfo info\n{package}/{service}_Request[<=1] request\n'
-           f'{package}/{service}_Response[<=1] response\n']
-    named = [(f'{package}/{service}_Request', request), (f'{package}/{service}_Response',
-                                                        response)]
+    # rosidl's parser takes no '_' in a message name: the halves are named without it here.
+    out = [f'service_msgs/ServiceEventInfo info\n{package}/{service}Request[<=1] request\n'
+           f'{package}/{service}Response[<=1] response\n']
+    named = [(f'{package}/{service}Request', request), (f'{package}/{service}Response',
+                                                       response)]
     seen = {n for n, _ in named}
     for dep in deps:
         head, _, text = dep.partition('\n')
