@@ -35,7 +35,10 @@ def _arc(v: float, w: float, dt: float) -> tuple[float, float, float]:
 def test_recorded_drive_matches_the_command(spawn, probe, tmp_path):
     bag = tmp_path / 'drive'
     cmd_pub = probe.node.create_publisher(Twist, '/cmd_vel', 10)
-    sim = spawn([executable('diff_drive_sim')], name='diff_drive_sim')
+    # A command timeout well above a loaded machine's scheduling stalls of the commander thread:
+    # the drive under the command must be one uninterrupted stretch.
+    sim = spawn([executable('diff_drive_sim'), '--ros-args', '-p', 'cmd_vel_timeout:=3.0'],
+                name='diff_drive_sim')
     rec = spawn([executable('mcap_record'), '-o', bag, *TOPICS], name='mcap_record')
     assert wait_for(lambda: all(f'subscribed {t} ' in spawn.output(rec) for t in TOPICS), 30), \
         spawn.output(rec) + spawn.output(sim)
@@ -82,8 +85,13 @@ def test_recorded_drive_matches_the_command(spawn, probe, tmp_path):
     assert stamped_rate == pytest.approx(50.0, rel=0.3)
     assert info.topics['/cmd_vel'].count > 10
     # Transforms: offline lookups reproduce the odometry poses at their stamps.
+    # The recorder stopped at an arbitrary moment: the transform of the last odometry stamp
+    # travels on another topic and may not have been recorded. Look up the last one it holds.
     buf = buffer_from_bag(bag)
-    for k in (first, (first + last) // 2, last):
+    newest_tf = buf.frame_info('base_link').latest_stamp_ns
+    covered = [k for k in moving if traj.stamp_ns[k] <= newest_tf]
+    assert covered and covered[0] == first and len(covered) >= 50
+    for k in (first, (first + covered[-1]) // 2, covered[-1]):
         stamp_ns = int(traj.stamp_ns[k])
         T = buf.lookup_transform('odom', 'base_link', stamp_ns)
         assert T.translation_xyz[0] == pytest.approx(traj.x[k], abs=1e-6)

@@ -220,11 +220,13 @@ def test_publishers_that_die_and_restart(spawn, probe):
     sim = spawn([executable('diff_drive_sim'), *SIM_ARGS], name='sim_2')
     assert wait_for(lambda: time_msg_to_ns(odom[-1].header.stamp) > before_kill + S // 2
                     and odom[-1].twist.twist.linear.x == -0.3, 40), spawn.output(sim)
-    newest = time_msg_to_ns(odom[-1].header.stamp)
+    # The transform at one odometry stamp (the list grows meanwhile: compare with that message).
+    last = odom[-1]
+    newest = time_msg_to_ns(last.header.stamp)
     assert wait_for(lambda: buffer.can_transform('odom', 'base_link', Time(nanoseconds=newest)),
                     20)
     x = buffer.core.lookup_transform('odom', 'base_link', newest).translation_xyz[0]
-    assert x == pytest.approx(odom[-1].pose.pose.position.x, abs=1e-12) and x < 0.0
+    assert x == pytest.approx(last.pose.pose.position.x, abs=1e-12) and x < 0.0
     # tf_echo followed the restarted simulator too, without a traceback.
     assert wait_for(lambda: (last_echo(spawn.output(echo)) or ('', [1.0]))[1][0] < 0.0, 30), \
         spawn.output(echo)

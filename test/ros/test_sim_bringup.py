@@ -72,8 +72,8 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
         x, y, _ = pose_of(m)
         assert math.hypot(x - 1.0, y - 0.5) == pytest.approx(0.5, abs=1e-9)
     # Both transforms share /tf, told apart by their prefixed frames.
-    assert wait_for(lambda: {t.child_frame_id for t in list(tfs)} >= {'robot1/base_link',
-                                                                       'car1/base_link'})
+    assert wait_for(lambda: {t.child_frame_id for t in list(tfs)}
+                    >= {'robot1/base_link', 'car1/base_link'}, timeout=20)
     # Static transforms are latched: a subscriber joining now still receives them.
     statics = probe.collect_transforms('/tf_static', latched=True)
     assert wait_for(lambda: len(statics) >= 2, timeout=20)

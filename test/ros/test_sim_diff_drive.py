@@ -5,7 +5,6 @@ One long test per process start: each checks several behaviours of the same runn
 
 import math
 import threading
-import time
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -146,20 +145,26 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
         assert t.transform.rotation.z == b.pose.pose.orientation.z
 
         # NaN and inf commands are dropped: the robot keeps the last valid command.
+        # Each kind is sent until the sim's warning shows it arrived (the warning is throttled
+        # to one per 2 s, so the second one shows up about 2 s after the first).
         n_before = len(odoms)
         cmd.cmd = (math.nan, 0.05)
-        time.sleep(0.3)
+        assert wait_for(lambda: 'linear.x=nan' in spawn.output(sim), timeout=20), \
+            spawn.output(sim)
         cmd.cmd = (0.1, math.inf)
-        assert wait_for(lambda: 'non-finite' in spawn.output(sim), timeout=20)
+        assert wait_for(lambda: 'angular.z=inf' in spawn.output(sim), timeout=20), \
+            spawn.output(sim)
         cmd.cmd = None  # nothing more: the timeout must brake the robot
         assert wait_for(lambda: len(odoms) > n_before + 5 and twist_of(odoms[-1]) == (0, 0),
                         timeout=20), twist_of(odoms[-1])
         assert all(math.isfinite(c) for m in odoms for c in pose_of(m) + twist_of(m))
         assert all(twist_of(m) in ((0.1, 0.05), (0.0, 0.0)) for m in odoms[n_before:])
         assert spawn.output(sim).count('non-finite') <= 2  # throttled, not one per message
-        stopped = pose_of(odoms[-1])
-        time.sleep(0.2)
-        assert pose_of(odoms[-1]) == stopped
+        # Stopped: the next odometry messages all have the same pose.
+        n = len(odoms)
+        stopped = pose_of(odoms[n - 1])
+        assert wait_for(lambda: len(odoms) > n + 10, timeout=20)
+        assert all(pose_of(m) == stopped for m in odoms[n:])
 
         # Runtime parameters: wrong values are refused with a reason, good ones applied.
         node = '/diff_drive_sim'
@@ -257,16 +262,20 @@ def test_namespace_stamped_accel_limit_noise_and_clock(spawn, probe):
     assert wait_for(lambda: len(odoms) > n + 20, timeout=20)
     assert abs(twist_of(odoms[-1])[0] - 0.4) < 1e-12
     # Wheel slip: ground truth drifts away from odometry, both finite.
+    # The ground truth of one odometry stamp travels on another topic, published after the
+    # odometry: wait for that very message.
     assert wait_for(lambda: len(truth) > 40, timeout=20)
-    o = pose_of(odoms[-1])
-    g = [t for t in truth if t.header.stamp == odoms[-1].header.stamp]
+    last = odoms[-1]
+    o = pose_of(last)
+    assert wait_for(lambda: any(t.header.stamp == last.header.stamp for t in list(truth)),
+                    timeout=20), stamp(last)
+    g = [t for t in list(truth) if t.header.stamp == last.header.stamp]
     assert g and all(math.isfinite(c) for c in pose_of(g[0]))
     assert math.hypot(o[0] - pose_of(g[0])[0], o[1] - pose_of(g[0])[1]) > 1e-6
-    # /clock: the simulator owns time, stamps odometry with it, and runs 4x faster.
-    stamps = {(c.clock.sec, c.clock.nanosec) for c in clocks}
-    assert (odoms[-1].header.stamp.sec, odoms[-1].header.stamp.nanosec) in stamps or \
-        wait_for(lambda: (odoms[-1].header.stamp.sec, odoms[-1].header.stamp.nanosec) in
-                 {(c.clock.sec, c.clock.nanosec) for c in clocks}, timeout=5)
+    # /clock: the simulator owns time, stamps odometry with it, and runs 4x faster. The /clock
+    # message of that stamp is published after the odometry too.
+    assert wait_for(lambda: any(c.clock == last.header.stamp for c in list(clocks)),
+                    timeout=20), stamp(last)
     assert wait_for(lambda: arrivals[-1] - arrivals[5] > 1.5, timeout=20)
     n = min(len(clocks), len(arrivals))
     c0, c1 = clocks[5], clocks[n - 1]

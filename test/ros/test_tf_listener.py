@@ -115,7 +115,7 @@ def test_clock_jump_back_clears_dynamic_but_keeps_static(probe, capfd):
     # The warning says so (rclpy logs to the process's stderr).
     err = []
     assert wait_for(lambda: err.append(capfd.readouterr().err) or
-                    'jump back in time of 95.000 s: clearing' in ''.join(err), 5), err
+                    'jump back in time of 95.000 s: clearing' in ''.join(err), 20), err
     assert not buffer.can_transform('odom', 'base_link', Time())
     assert buffer.lookup_transform('base_link', 'laser', Time()).transform.translation.z == 1.0
     # New data at the new time is accepted (it would be "old data" without the clear).

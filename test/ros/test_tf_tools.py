@@ -49,6 +49,13 @@ def _parse_echo(text: str) -> dict:
     }
 
 
+def _publishers_up(spawn, static, dynamic) -> None:
+    """Wait until both publishers have sent: the tools below listen for a fixed time."""
+    assert wait_for(lambda: ' -> ' in spawn.output(static)
+                    and 'broadcasting' in spawn.output(dynamic), 60), \
+        spawn.output(static) + spawn.output(dynamic)
+
+
 def _run(spawn, args, timeout=60):
     proc = spawn(args)
     code = proc.wait(timeout=timeout)
@@ -107,8 +114,9 @@ def test_tf_echo_unknown_frame_reports_known_frames_and_fails(spawn):
 
 
 def test_view_frames_writes_yaml_dot_and_pictures(spawn, tmp_path):
-    _static_publisher(spawn, 'odom', 'sensor')
-    spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
+    static = _static_publisher(spawn, 'odom', 'sensor')
+    dynamic = spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
+    _publishers_up(spawn, static, dynamic)
     prefix = tmp_path / 'out' / 'frames'
     code, out = _run(spawn, [executable('view_frames'), '-t', '3', '-o', prefix, '--3d',
                              'odom'], timeout=90)
@@ -131,8 +139,9 @@ def test_view_frames_writes_yaml_dot_and_pictures(spawn, tmp_path):
 
 
 def test_tf_monitor_reports_rate_and_chain_delay(spawn):
-    _static_publisher(spawn, 'base_link', 'sensor')
-    spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
+    static = _static_publisher(spawn, 'base_link', 'sensor')
+    dynamic = spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
+    _publishers_up(spawn, static, dynamic)
     code, out = _run(spawn, [executable('tf_monitor'), 'odom', 'sensor', '-t', '4'], timeout=90)
     assert code == 0, out
     assert 'Chain is: odom -> base_link -> sensor' in out
