@@ -159,7 +159,11 @@ def test_recorder_ended_by_sigint_sigterm_and_sigkill_while_a_simulator_runs(
     assert spawn.stop(recorders['int'], signal.SIGINT, timeout=20) == 0
     assert spawn.stop(recorders['term'], signal.SIGTERM, timeout=20) == 0
     assert sim.poll() is None
-    published = sorted(time_msg_to_ns(m.header.stamp) for m in list(seen))
+
+    def published_through(last_ns: int) -> list[int]:
+        # The probe is another subscriber: it may not yet have what a recorder last wrote.
+        assert wait_for(lambda: time_msg_to_ns(seen[-1].header.stamp) >= last_ns, 20)
+        return sorted(time_msg_to_ns(m.header.stamp) for m in list(seen))
 
     figures = {}
     for name, path in (('int', tmp_path / 'int'), ('term', tmp_path / 'term.mcap')):
@@ -170,7 +174,7 @@ def test_recorder_ended_by_sigint_sigterm_and_sigkill_while_a_simulator_runs(
         assert s.complete and set(TOPICS) <= set(s.topics)
         # Nothing lost: every message the simulator published between the first and the last
         # one recorded is in the file, in order, once.
-        expected = [t for t in published if got[0] <= t <= got[-1]]
+        expected = [t for t in published_through(got[-1]) if got[0] <= t <= got[-1]]
         assert got == expected, (name, len(got), len(expected))
         figures[name] = len(got)
 
@@ -182,7 +186,7 @@ def test_recorder_ended_by_sigint_sigterm_and_sigkill_while_a_simulator_runs(
     lost_s = (killed_at - last_log) * 1e-9
     assert lost_s < 1.0, lost_s
     got = [time_msg_to_ns(m.header.stamp) for _, m, _ in kept]
-    assert got == [t for t in published if got[0] <= t <= got[-1]]
+    assert got == [t for t in published_through(got[-1]) if got[0] <= t <= got[-1]]
     r = kin_ros('bag', 'recover', kill, tmp_path / 'kill_fixed')
     assert r.returncode == 0, r.stderr
     with warnings.catch_warnings():
