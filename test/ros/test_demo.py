@@ -42,16 +42,21 @@ def answers(text: str) -> list[tuple[str, np.ndarray, int]]:
             for m in ANSWER.finditer(text)]
 
 
-def assert_answers_match_recording(found, bag: Path) -> None:
+def assert_answers_match_recording(found, bag: Path, interrupted: bool = False) -> None:
     """Each printed answer equals T_target_source p_source looked up offline at its stamp.
 
     The listener may hear a transform or two before the recorder's subscription has matched
-    the publishers, so at most the first answer may predate the recorded transforms.
+    the publishers, so at most the first answer may predate the recorded transforms. After
+    Ctrl-C (``interrupted``: the whole process group gets SIGINT at once) the recorder may stop
+    before the last transforms the listener heard, so at most the last answer may postdate
+    them too.
     """
     buffer = buffer_from_bag(bag)
     first_ns = max(buffer.frame_info(f'{r}/base_link').oldest_stamp_ns for r in SETTINGS.robots)
-    checked = [a for a in found if a[2] >= first_ns]
-    assert len(checked) >= max(1, len(found) - 1), (first_ns, found)
+    last_ns = buffer.get_latest_common_time(SETTINGS.target, SETTINGS.source)
+    checked = [a for a in found if first_ns <= a[2] and (not interrupted or a[2] <= last_ns)]
+    assert len(checked) >= max(1, len(found) - (2 if interrupted else 1)), (first_ns, last_ns,
+                                                                             found)
     for frame, point, stamp_ns in checked:
         assert frame == SETTINGS.target
         T = buffer.lookup_transform(SETTINGS.target, SETTINGS.source, stamp_ns).transform
@@ -148,7 +153,7 @@ def test_demo_interrupted_leaves_a_valid_recording_and_live_view_stops(spawn, tm
     assert info.complete, info.problems
     odom = list(read_messages(out, ['/robot1/odom']))
     assert len(odom) > 2 * 5
-    assert_answers_match_recording(answers(text), out)
+    assert_answers_match_recording(answers(text), out, interrupted=True)
     assert (out / 'trajectories.png').read_bytes()[:8] == PNG_MAGIC
     assert_children_gone(text)
     with pytest.raises(OSError):
