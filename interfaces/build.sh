@@ -5,7 +5,8 @@
 #   bash interfaces/build.sh VENV
 #
 # Needs cmake >= 3.21, a C and C++ compiler and the interpreter's Python headers; ninja is used
-# when present, make otherwise. Takes about 20 s on 2 cores. Logs go to VENV/build/.
+# when present, make otherwise (CMAKE_GENERATOR overrides). About 20-60 s on 2 cores. Logs go to
+# VENV/build/.
 set -euo pipefail
 
 die() { echo "make setup: $*" >&2; exit 1; }
@@ -28,15 +29,16 @@ command -v cmake >/dev/null 2>&1 \
 cmake_version=$(cmake --version | sed -n 's/^cmake version \([0-9][0-9.]*\).*/\1/p')
 [[ "$(printf '%s\n3.21\n' "$cmake_version" | sort -V | head -1)" == 3.21 ]] \
   || die "building tf2_msgs needs cmake >= 3.21, found $cmake_version: install a newer one (pip install cmake)"
-for tool in "${CC:-cc}" "${CXX:-c++}"; do
-  command -v "$tool" >/dev/null 2>&1 \
-    || die "building tf2_msgs needs a C and C++ compiler ($tool not found): install one (apt-get install g++)"
-done
+have_one() { local t; for t in "$@"; do command -v "$t" >/dev/null 2>&1 && return 0; done; return 1; }
+have_one ${CC:-cc gcc clang} && have_one ${CXX:-c++ g++ clang++} \
+  || die 'building tf2_msgs needs a C and C++ compiler: install one (apt-get install g++)'
 "$PY" -c 'import os, sysconfig; assert os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h"))' \
   2>/dev/null || die 'building tf2_msgs needs the Python 3.12 headers (Python.h): install them (apt-get install python3.12-dev)'
 "$PY" -c 'import rosidl_pycommon, catkin_pkg' 2>/dev/null \
   || die 'building tf2_msgs needs the build wheels of requirements.txt: run pip install -r requirements.txt in the venv'
-if command -v ninja >/dev/null 2>&1; then GENERATOR=Ninja; else GENERATOR='Unix Makefiles'; fi
+if [[ -n "${CMAKE_GENERATOR:-}" ]]; then GENERATOR=$CMAKE_GENERATOR
+elif command -v ninja >/dev/null 2>&1; then GENERATOR=Ninja
+else GENERATOR='Unix Makefiles'; fi
 
 echo "make setup: building tf2_msgs (no tf2_msgs in this ROS 2) into $VENV, log in $LOG"
 mkdir -p "$VENV/build"
