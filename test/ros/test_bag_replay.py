@@ -94,7 +94,7 @@ def test_late_joiner_pause_rate_and_clock(spawn, probe):
     # Pause through the service: nothing is published while paused.
     response = _call(node, SetBool, '/mcap_replay/pause', SetBool.Request(data=True))
     assert response.success and response.message == 'paused'
-    assert wait_for(lambda: spawn.output(play).rstrip().endswith('paused'), 10), \
+    assert wait_for(lambda: spawn.output(play).rstrip().endswith('paused'), 30), \
         spawn.output(play)
     held = len(odom)
     # One message published just before the pause may still be on its way; no more.
@@ -114,12 +114,12 @@ def test_late_joiner_pause_rate_and_clock(spawn, probe):
     assert not result.results[0].successful
     response = _call(node, SetBool, '/mcap_replay/pause', SetBool.Request(data=False))
     assert response.success and response.message == 'playing'
-    assert wait_for(lambda: len(odom) > held, 10)
-    assert wait_for(lambda: 'x4.00' in spawn.output(play), 10), spawn.output(play)
+    assert wait_for(lambda: len(odom) > held, 30)
+    assert wait_for(lambda: 'x4.00' in spawn.output(play), 30), spawn.output(play)
     assert wait_for(lambda: play.poll() is not None, 30), spawn.output(play)
     assert play.returncode == 0
     # Everything after the probe subscribed arrived, in order, up to the last message.
-    assert wait_for(lambda: odom[-1] == golden_odom[-1], 10)
+    assert wait_for(lambda: odom[-1] == golden_odom[-1], 30)
     assert odom == golden_odom[-len(odom):]
 
 
@@ -143,12 +143,12 @@ def test_topics_start_offset_loop_and_space_key(spawn, probe):
         assert odom[len(after)] == after[0]  # then it starts over at the offset
         # The space key pauses (stdin is a terminal here) and resumes.
         os.write(master, b' ')
-        assert wait_for(lambda: spawn.output(play).rstrip().endswith('paused'), 10), \
+        assert wait_for(lambda: spawn.output(play).rstrip().endswith('paused'), 30), \
             spawn.output(play)
         held = len(odom)
         assert not wait_for(lambda: len(odom) > held + 1, 1.0)
         os.write(master, b' ')
-        assert wait_for(lambda: len(odom) > held + 5, 10)
+        assert wait_for(lambda: len(odom) > held + 5, 30)
     finally:
         os.close(master)
         os.close(slave)

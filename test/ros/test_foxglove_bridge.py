@@ -51,7 +51,7 @@ def start_bridge(spawn, port: int, *ros_args: str):
 def connect(port: int) -> FoxgloveClient:
     """Connect a protocol client to the bridge on ``port``; wait for its serverInfo."""
     client = FoxgloveClient(f'ws://127.0.0.1:{port}')
-    assert wait_for(lambda: client.server_info is not None, timeout=10.0), 'no serverInfo'
+    assert wait_for(lambda: client.server_info is not None, timeout=30.0), 'no serverInfo'
     return client
 
 

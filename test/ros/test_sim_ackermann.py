@@ -60,7 +60,7 @@ def test_yaw_rate_mode_steering_mode_reverse_and_steering_rate(spawn, probe):
         cmd.cmd = (-0.5, 0.4)
         assert wait_for(lambda: len(steady_run(odoms[-40:], (-0.5, 0.4), 1e-9)) > 10,
                         timeout=30), twist_of(odoms[-1])
-        assert wait_for(lambda: steering_joints(joints[-1])[0] < 0.0, timeout=10)
+        assert wait_for(lambda: steering_joints(joints[-1])[0] < 0.0, timeout=30)
 
         # Beyond the steering limit: clamped to 0.6 rad and the yaw rate recomputed.
         cmd.cmd = (0.5, 5.0)

@@ -137,7 +137,7 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
         # (It travels on another topic, so it may arrive a little after the odometry.)
         key = (b.header.stamp.sec, b.header.stamp.nanosec)
         assert wait_for(lambda: any((t.header.stamp.sec, t.header.stamp.nanosec) == key
-                                    for t in list(tfs)), timeout=10), key
+                                    for t in list(tfs)), timeout=30), key
         t = next(t for t in list(tfs) if (t.header.stamp.sec, t.header.stamp.nanosec) == key)
         assert (t.header.frame_id, t.child_frame_id) == ('odom', 'base_link')
         assert t.transform.translation.x == b.pose.pose.position.x

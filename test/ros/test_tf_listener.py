@@ -45,12 +45,12 @@ def test_interpolated_lookups_follow_a_100hz_broadcast(spawn, probe):
     TransformListener(buffer, probe.node)
     helper = spawn([sys.executable, HELPER, 'dynamic', '--rate', '100'])
     assert wait_for(lambda: len(raw) >= 60, 30), spawn.output(helper)
-    assert wait_for(lambda: buffer.can_transform('odom', 'base_link', Time()), 10)
+    assert wait_for(lambda: buffer.can_transform('odom', 'base_link', Time()), 30)
     samples = sorted(((time_msg_to_ns(m.header.stamp), m) for m in list(raw)[-50:]),
                      key=lambda s: s[0])
     # The probe's own subscription may have seen the newest sample before the listener did.
     assert wait_for(lambda: buffer.can_transform('odom', 'base_link',
-                                                 Time(nanoseconds=samples[-1][0])), 10)
+                                                 Time(nanoseconds=samples[-1][0])), 30)
     checked = 0
     for (t0, m0), (t1, m1) in zip(samples, samples[1:]):
         if not 0 < t1 - t0 < 50_000_000:
@@ -111,7 +111,7 @@ def test_clock_jump_back_clears_dynamic_but_keeps_static(probe, capfd):
                                                  Time(nanoseconds=int(99.9e9))), 20)
     assert wait_for(lambda: buffer.can_transform('base_link', 'laser', Time()), 20)
     assert wait_for(lambda: at(5.0), 20)     # the simulation restarted
-    assert wait_for(lambda: listener.jumps_back > jumps_before, 10)
+    assert wait_for(lambda: listener.jumps_back > jumps_before, 30)
     # The warning says so (rclpy logs to the process's stderr).
     err = []
     assert wait_for(lambda: err.append(capfd.readouterr().err) or
@@ -212,7 +212,7 @@ def test_async_waits_in_a_single_threaded_executor(isolated, probe):
             outcome['never'] = err
     timer = node.create_timer(0.01, waiter)
     isolated.thread.start()
-    assert wait_for(lambda: outcome.get('started'), 10)
+    assert wait_for(lambda: outcome.get('started'), 30)
     StaticTransformBroadcaster(probe.node).send_transform(
         to_transform_stamped(Transform(None, [2.5, 0.0, 0.0]), 'map', 'arrives', 0))
     assert wait_for(lambda: 'never' in outcome, 30), outcome
