@@ -6,6 +6,9 @@ printed, never asserted. Goals (issue 7):
 - ``mcap_record`` keeps >= 90 % of a bare rclpy raw subscriber's receive rate, and loses
   nothing at a rate below it;
 - ``read_messages`` within 1.2x of the bare ``mcap`` reader plus ``deserialize_message``;
+- (issue 14) reading a file with one bad chunk in the middle costs <= 1.2x reading it
+  undamaged, and salvages every message outside the bad chunk (``bench/mcap.py read`` runs
+  only the reading rows);
 - replay at ``--rate 1``: inter-message timing error within 2x of a bare sleep-until-deadline
   publishing loop; at full speed (``--rate 0``) within 1.5x of the bare reader plus ``publish``.
 
@@ -215,6 +218,44 @@ def read_speed(path: Path) -> tuple[float, float]:
     return best['ours'], best['bare']
 
 
+def damage_one_chunk(source: Path, out: Path) -> tuple[int, int]:
+    """Copy ``source`` with one chunk in the middle damaged; return (total, outside it).
+
+    One byte in the middle of the chunk's compressed data is flipped: its CRC (or its zstd
+    frame) fails, so exactly that chunk is lost.
+    """
+    from kin_ros.bag.mcapfile import McapFile, Message
+    data = bytearray(source.read_bytes())
+    with McapFile(source) as mf:
+        layout = mf.layout()
+        ref = layout.chunks[len(layout.chunks) // 2]
+        inside = sum(isinstance(r, Message) for r in mf.chunk_records(ref))
+        total = layout.statistics.message_count
+    data[ref.data_start + ref.data_len // 2] ^= 0x10
+    out.write_bytes(bytes(data))
+    return total, total - inside
+
+
+def damaged_read(source: Path, tmp: Path) -> tuple[float, float, int, int, int]:
+    """Return (CPU s to read undamaged, CPU s to read damaged, total, expected, salvaged)."""
+    import warnings
+
+    from kin_ros.bag import BagWarning, read_messages
+    damaged = tmp / 'damaged.mcap'
+    total, expected = damage_one_chunk(source, damaged)
+    best = {}
+    salvaged = 0
+    for name, path in (('undamaged', source), ('damaged', damaged)) * 3:
+        start = time.process_time()   # CPU time: the two reads compared, not the machine's load
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', BagWarning)
+            n = sum(1 for _ in read_messages(path))
+        best[name] = min(best.get(name, float('inf')), time.process_time() - start)
+        if name == 'damaged':
+            salvaged = n
+    return best['undamaged'], best['damaged'], total, expected, salvaged
+
+
 def _gap_error_us(bag: Path, period_ns: int) -> float:
     from kin_ros.bag import read_messages
     times = [t for _, _, t in read_messages(bag, raw=True)]
@@ -250,10 +291,32 @@ def replay_full_speed(source: Path) -> tuple[float, float]:
     return t_ours, t_bare
 
 
-def main() -> None:
+def _read_rows(rows: list, tmp: Path, only_read: bool) -> None:
+    """Append the reading rows: speed against the bare reader, one damaged chunk."""
+    source = tmp / 'read.mcap'
+    make_source(source, 50_000, 1000.0)
+    ours, bare = read_speed(source)
+    rows.append(('read_messages: Odometry msgs/s', f'{ours:,.0f}',
+                 f'{bare:,.0f} (mcap reader + deserialize)', bare / ours, '<= 1.2'))
+    t_good, t_bad, total, expected, salvaged = damaged_read(source, tmp)
+    rows.append(('read_messages: one bad chunk in the middle of 50k (CPU s)', f'{t_bad:.3f}',
+                 f'{t_good:.3f} (same file undamaged)', t_bad / t_good, '<= 1.2'))
+    rows.append(('read_messages: salvaged from the damaged file',
+                 f'{salvaged:,} of {total:,}', f'{expected:,} outside the bad chunk',
+                 None, 'all outside it' + (' (met)' if salvaged == expected else
+                                            ' (NOT MET)')))
+    if only_read:
+        rows.append(('(other rows skipped: `bench/mcap.py read`)', '-', '-', None, '-'))
+
+
+def main(only_read: bool = False) -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        if only_read:
+            _read_rows(rows, tmp, only_read)
+            _print(rows)
+            return
         bare_rate, _ = _bare_rate(4.0)
         _, rec_n, rec_rate = _flood_and_record(0, 4.0, tmp / 'flood')
         rows.append(('record: small msgs received/s under a flood', f'{rec_rate:,.0f}',
@@ -264,12 +327,7 @@ def main() -> None:
         rows.append((f'record: loss at {target:,.0f} msg/s (80 % of bare)',
                      f'{sent - got} of {sent} lost', 'bare: -', None, '0 lost'))
 
-        source = tmp / 'read.mcap'
-        make_source(source, 50_000, 1000.0)
-        ours, bare = read_speed(source)
-        rows.append(('read_messages: Odometry msgs/s', f'{ours:,.0f}',
-                     f'{bare:,.0f} (mcap reader + deserialize)', bare / ours, '<= 1.2'))
-
+        _read_rows(rows, tmp, only_read)
         timed = tmp / 'timed.mcap'
         make_source(timed, 600, 200.0)
         e_ours, e_bare = replay_timing(timed, tmp, 200.0)
@@ -281,6 +339,10 @@ def main() -> None:
         t_ours, t_bare = replay_full_speed(fast)
         rows.append(('replay --rate 0: 20k Odometry published (s)', f'{t_ours:.2f}',
                      f'{t_bare:.2f} (reader + publish)', t_ours / t_bare, '<= 1.5'))
+    _print(rows)
+
+
+def _print(rows: list) -> None:
     print('## MCAP\n')
     print('| measure | kin_ros | peer or floor | ratio | goal |')
     print('|---|---|---|---|---|')
@@ -292,4 +354,4 @@ def main() -> None:
 
 
 if __name__ == '__main__':
-    main()
+    main(only_read=sys.argv[1:] == ['read'])

@@ -45,6 +45,7 @@ from kin_ros.cli import format_info
 from kin_ros.cli import main as cli_main
 from kin_ros.nodes.mcap_replay import ReplayConfig, ReplayError, resolve_topics
 
+from conftest import wait_for
 from procs import executable
 
 S = 1_000_000_000
@@ -308,3 +309,24 @@ def test_bag_info_prints_each_channels_serialization_format(tmp_path):
     assert '/j | Type: std_msgs/msg/String | Count: 1 | Rate: ' in r.stdout
     assert r.stdout.count('Serialization Format: json') == 1
     assert r.stdout.count('Serialization Format: cdr') == 1
+
+
+def test_replay_of_a_rosbag2_bag_relative_names_remap_services_and_waiting(
+        spawn, probe, service_bag, tmp_path):
+    # service_bag: chatter (relative, as rosbag2 records a node's relative topic), a
+    # SetBool_Event (installed), an AddTwoInts_Event (not installed) and an empty channel.
+    chatter = probe.collect(String, '/zzz')
+    events = probe.collect(SetBool.Event, '/set_bool/_service_event')
+    play = spawn([executable('mcap_replay'), service_bag, '--topics', 'chatter',
+                  '/set_bool/_service_event', '/add_two_ints2/_service_event',
+                  '--remap', 'chatter:=/zzz', '--wait-for-subscribers', '1',
+                  '--wait-timeout', '60', '--no-progress'])
+    assert play.wait(timeout=120) == 0, spawn.output(play)
+    out = spawn.output(play)
+    # It waits for the two topics that publish, not for the channel without messages.
+    assert ('for 1 subscriber(s) on each of: /set_bool/_service_event, chatter' in out
+            or 'for 1 subscriber(s) on each of: chatter, /set_bool/_service_event' in out), out
+    assert 'gave up waiting' not in out and 'published 2 messages' in out, out
+    assert wait_for(lambda: len(chatter) == 1 and len(events) == 1, 20), out
+    assert chatter[0].data == 'hello'
+    assert events[0].info.sequence_number == 7 and events[0].request[0].data is True
