@@ -1,28 +1,30 @@
-"""A tf2_ros-style ``Buffer`` over the pure-Python ``TransformBuffer`` of ``kin_ros.tree``.
+"""tf2_ros's ``Buffer`` over the pure-Python ``TransformBuffer`` of ``kin_ros.tree``.
 
-It takes and returns rclpy ``Time``/``Duration`` and ``geometry_msgs`` messages, so porting from
-``tf2_ros`` is an import change. Differences, on purpose:
+As tf2_ros's ``Buffer`` is a thin layer of times and messages over tf2's C++ ``BufferCore``,
+this one is a thin layer over :class:`kin_ros.tree.TransformBuffer` (``self.core``): it
+converts rclpy ``Time``/``Duration`` and ``geometry_msgs/TransformStamped``, and every wait is
+the core's (its condition for blocking waits, its waiters with deadlines for futures). The
+API is tf2_ros Jazzy's, so code ports with ``sed 's/tf2_ros/kin_ros.ros/g'``:
+``set_transform(_static)`` return None, ``lookup_transform_async`` and
+``lookup_transform_full_async`` are coroutines, ``*_core`` methods never wait,
+``can_transform_core`` returns ``(bool, str)``. Additions, where tf2_ros has none:
 
-- Blocking waits (``lookup_transform(..., timeout=...)``) never hold up transform delivery:
-  under a ``MultiThreadedExecutor`` (the listener's subscriptions are in a reentrant group) or
-  with ``spin_thread=True`` they sleep on a condition the inserts signal; where the waiting
-  thread is the only one that could deliver (a single-threaded executor, or no executor), the
-  wait takes the listener's pending messages itself, every 5 ms.
-- ``wait_for_transform_async`` and ``lookup_transform_async`` return futures that accept a
-  ``timeout`` and then fail with ``TimeoutException`` (tf2_ros's wait forever).
-- Timeouts are measured on the steady (monotonic) clock, whatever the node's clock is.
+- ``wait_for_transform_async``/``lookup_transform_async`` (and the ``_full`` ones) take an
+  optional ``timeout``; the future then fails with ``TimeoutException`` (tf2_ros's wait for
+  ever). Give the Buffer its ``node``, so that a future completed from another thread (a
+  timeout, a listener's spin thread) wakes that node's executor.
+- A blocking wait (``lookup_transform(..., timeout=...)``) in the only thread that could
+  deliver transforms (a callback of a single-threaded executor, ``rclpy.spin(node)``) still
+  receives them: the ``TransformListener`` feeds the core's wait (``TransformBuffer.add_feeder``)
+  where tf2_ros's sleeps out the timeout. Timeouts run on the steady clock.
 """
 
 from __future__ import annotations
 
-import heapq
-import itertools
-import threading
-import time as _time
 from typing import Any, Callable
 
 from geometry_msgs.msg import TransformStamped
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 import rclpy.logging
 from rclpy.node import Node
@@ -36,391 +38,355 @@ from kin_ros.ros.conversions import (
     time_to_ns,
 )
 from kin_ros.ros.transform_msgs import do_transform, supported_types
-from kin_ros.tree import TimeoutException, TransformBuffer, TransformException
+from kin_ros.tree import (
+    InvalidArgumentException,
+    StampedTransform,
+    TimeoutException,
+    TransformBuffer,
+    TransformException,
+)
 
-__all__ = ['Buffer', 'DEFAULT_CACHE_TIME']
+__all__ = ['Buffer', 'BufferInterface', 'DEFAULT_CACHE_TIME', 'NotImplementedException',
+           'TypeException']
 
 DEFAULT_CACHE_TIME = Duration(seconds=10)
-_PUMP_PERIOD_S = 0.005
 
 
-class _Deadlines:
-    """One daemon thread that runs callbacks at monotonic deadlines (for future timeouts)."""
+class TypeException(TypeError):
+    """A message type ``transform`` cannot handle (tf2_ros's ``TypeException``).
 
-    def __init__(self):
-        self._heap: list[tuple[float, int, Callable[[], None]]] = []
-        self._count = itertools.count()
-        self._cond = threading.Condition()
-        self._thread: threading.Thread | None = None
+    Also a ``TypeError``, which kin_ros raised before.
+    """
 
-    def call_at(self, deadline: float, callback: Callable[[], None]) -> None:
-        with self._cond:
-            heapq.heappush(self._heap, (deadline, next(self._count), callback))
-            if self._thread is None:
-                self._thread = threading.Thread(target=self._run, name='kin_ros_tf_timeouts',
-                                                daemon=True)
-                self._thread.start()
-            self._cond.notify()
-
-    def _run(self) -> None:
-        while True:
-            with self._cond:
-                while not self._heap:
-                    self._cond.wait()
-                deadline, _, callback = self._heap[0]
-                delay = deadline - _time.monotonic()
-                if delay > 0:
-                    self._cond.wait(delay)
-                    continue
-                heapq.heappop(self._heap)
-            try:
-                callback()
-            except Exception:  # noqa: BLE001 - a timeout must not kill the thread
-                pass
+    def __init__(self, errstr: str) -> None:
+        """Keep the message in ``errstr`` as tf2_ros does."""
+        super().__init__(errstr)
+        self.errstr = errstr
 
 
-_DEADLINES = _Deadlines()
+class NotImplementedException(Exception):
+    """A ``BufferInterface`` method a subclass did not implement (tf2_ros's name)."""
+
+    def __init__(self) -> None:
+        """Set tf2_ros's message."""
+        self.errstr = 'CanTransform or LookupTransform not implemented'
+        super().__init__(self.errstr)
 
 
-class Buffer:
+def _seconds(timeout: Duration | None) -> float:
+    return duration_to_ns(timeout) * 1e-9
+
+
+class BufferInterface:
+    """tf2_ros's abstract buffer: ``transform``/``transform_full`` over four lookups.
+
+    A subclass implements ``lookup_transform``, ``lookup_transform_full``, ``can_transform``
+    and ``can_transform_full``; ``transform`` applies the looked-up transform to
+    PointStamped, PoseStamped, Vector3Stamped (rotated only) and PoseWithCovarianceStamped.
+    """
+
+    def __init__(self) -> None:
+        """Nothing to set up (tf2_ros's keeps a type registry; kin_ros's is fixed)."""
+
+    def transform(self, object_stamped: Any, target_frame: str,
+                  timeout: Duration | None = None, new_type: Any = None) -> Any:
+        """Express a stamped message in ``target_frame`` at its own stamp.
+
+        The result's header is the transform's: ``frame_id`` = ``target_frame``, stamp = the
+        transform's stamp. Raises TypeException for an unsupported type or a ``new_type``
+        other than the input's.
+        """
+        self._check_type(object_stamped, new_type)
+        transform = self.lookup_transform(target_frame, object_stamped.header.frame_id,
+                                          object_stamped.header.stamp, timeout)
+        return do_transform(object_stamped, transform)
+
+    def transform_full(self, object_stamped: Any, target_frame: str, target_time: Time | int,
+                       fixed_frame: str, timeout: Duration | None = None,
+                       new_type: Any = None) -> Any:
+        """Express a stamped message in ``target_frame`` at ``target_time`` via ``fixed_frame``."""
+        self._check_type(object_stamped, new_type)
+        transform = self.lookup_transform_full(
+            target_frame, target_time, object_stamped.header.frame_id,
+            object_stamped.header.stamp, fixed_frame, timeout)
+        return do_transform(object_stamped, transform)
+
+    @staticmethod
+    def _check_type(object_stamped: Any, new_type: Any) -> None:
+        if type(object_stamped) not in supported_types():
+            raise TypeException(f'Type {type(object_stamped)} is not loaded or supported '
+                                '(supported: ' + ', '.join(t.__name__ for t in
+                                                           supported_types()) + ')')
+        if new_type is not None and new_type is not type(object_stamped):
+            raise TypeException(f'Conversion to {new_type} is not supported: transform returns '
+                                'the input type')
+
+    def lookup_transform(self, target_frame: str, source_frame: str, time: Any,
+                         timeout: Duration | None = None) -> TransformStamped:
+        """Return ``T_target_source`` (to be implemented by a subclass)."""
+        raise NotImplementedException()
+
+    def lookup_transform_full(self, target_frame: str, target_time: Any, source_frame: str,
+                              source_time: Any, fixed_frame: str,
+                              timeout: Duration | None = None) -> TransformStamped:
+        """Return the time-travel transform (to be implemented by a subclass)."""
+        raise NotImplementedException()
+
+    def can_transform(self, target_frame: str, source_frame: str, time: Any,
+                      timeout: Duration | None = None) -> bool:
+        """Say whether the transform exists (to be implemented by a subclass)."""
+        raise NotImplementedException()
+
+    def can_transform_full(self, target_frame: str, target_time: Any, source_frame: str,
+                           source_time: Any, fixed_frame: str,
+                           timeout: Duration | None = None) -> bool:
+        """Say whether the time-travel transform exists (to be implemented by a subclass)."""
+        raise NotImplementedException()
+
+
+def _msg(st: StampedTransform) -> TransformStamped:
+    """Build the ``TransformStamped`` of a core result (target = parent, source = child)."""
+    return pose_tuple_to_transform_stamped(st._pose, st.target, st.source, st.stamp_ns)
+
+
+class Buffer(BufferInterface):
     """Store transforms and answer tf2_ros's queries (``lookup_transform`` and friends).
 
-    ``Buffer(cache_time=Duration(seconds=10), node=None)``; the arguments may also be given
-    the other way round, ``Buffer(node)``. ``self.core`` is the ``TransformBuffer`` (integer
+    ``Buffer(cache_time=Duration(seconds=10), node=None)`` (also ``Buffer(node)``). With a
+    ``node`` it offers tf2_ros's ``tf2_frames`` service (``tf2_msgs/srv/FrameGraph``) and
+    futures wake that node's executor. ``self.core`` is the ``TransformBuffer`` (integer
     nanoseconds, ``kin_ros.geometry`` types) for code that wants no messages.
     """
 
     def __init__(self, cache_time: Duration | Node | None = None,
-                 node: Node | Duration | None = None):
+                 node: Node | Duration | None = None) -> None:
         """Create an empty buffer that keeps ``cache_time`` of history per frame."""
+        super().__init__()
         if isinstance(cache_time, Node) or isinstance(node, Duration):
             cache_time, node = node, cache_time
         if cache_time is None:
             cache_time = DEFAULT_CACHE_TIME
         self.cache_time = cache_time
         self.core = TransformBuffer(duration_to_ns(cache_time))
-        self.core.add_listener(self._on_insert)
         self.node = node
-        self._cond = threading.Condition()
-        self._waiters: list[Callable[[], bool]] = []
-        self._wake_hooks: list[Callable[[], None]] = []
-        self._attached: list[Node] = []
-        #: Called by blocking waits; each takes pending messages itself and returns True
-        #: when no executor thread would deliver them (see ``TransformListener``).
-        self.pump_hooks: list[Callable[[], bool]] = []
+        self.clock = node.get_clock() if node is not None else Clock()
+        self.srv = None
         self._rejected_logged = False
-        self._blocked = 0
         if node is not None:
-            self.attach_node(node)
+            try:
+                from tf2_msgs.srv import FrameGraph
+            except ImportError:  # an interface build without the service
+                FrameGraph = None  # noqa: N806
+            if FrameGraph is not None:
+                self.srv = node.create_service(
+                    FrameGraph, 'tf2_frames',
+                    lambda req, res: FrameGraph.Response(frame_yaml=self.all_frames_as_yaml()))
 
     # -- feeding -------------------------------------------------------------------------
 
-    def set_transform(self, transform: TransformStamped, authority: str = 'default_authority',
-                      static: bool = False) -> bool:
-        """Insert one ``TransformStamped``; return False if the core rejected it (logged)."""
-        pose, parent, child, stamp_ns = pose_tuple_from_transform_stamped(transform)
-        ok = self.core.set_transform_tuple(pose, parent, child, stamp_ns, static, authority)
-        if not ok:
+    def set_transform(self, transform: TransformStamped,
+                      authority: str = 'default_authority') -> None:
+        """Insert one dynamic ``TransformStamped``; a refused one is logged (tf2's rules)."""
+        self._insert(transform, authority, False)
+
+    def set_transform_static(self, transform: TransformStamped,
+                             authority: str = 'default_authority') -> None:
+        """Insert one static ``TransformStamped`` (valid at all times)."""
+        self._insert(transform, authority, True)
+
+    def _insert(self, transform: TransformStamped, authority: str, static: bool) -> bool:
+        """Insert and return whether the core accepted (the listener's path)."""
+        try:
+            pose, parent, child, stamp_ns = pose_tuple_from_transform_stamped(transform)
+        except AttributeError as exc:
+            return self.core._reject(
+                f'TF_BAD_INPUT: Ignoring {type(transform).__name__} from authority '
+                f'"{authority}": not a geometry_msgs/TransformStamped ({exc})')
+        if self.core.set_transform_tuple(pose, parent, child, stamp_ns, static, authority):
+            return True
+        if not self._rejected_logged:
             self._log_rejected()
-        return ok
+        return False
 
     def _log_rejected(self) -> None:
         """Warn about the first rejected transform on the node's logger (tf2 logs each)."""
-        if self._rejected_logged:
-            return
         self._rejected_logged = True
         logger = (self.node.get_logger() if self.node is not None
                   else rclpy.logging.get_logger('kin_ros.tf_buffer'))
         logger.warning(f'{self.core.last_rejection} (further rejections are logged on the '
                        'kin_ros.tree Python logger only)')
 
-    def set_transform_static(self, transform: TransformStamped,
-                             authority: str = 'default_authority') -> bool:
-        """Insert one static ``TransformStamped`` (valid at all times)."""
-        return self.set_transform(transform, authority, static=True)
-
     def clear(self) -> None:
-        """Drop all dynamic transforms; static ones stay."""
+        """Drop all dynamic transforms; static ones stay (tf2's ``clear``)."""
         self.core.clear()
 
-    def attach_node(self, node: Node) -> None:
-        """Wake ``node``'s executor when a future completes from a timeout (internal)."""
-        if any(n is node for n in self._attached):
-            return
-        self._attached.append(node)
-        # Its own reentrant group: a busy callback group must not keep it out of the wait set.
-        guard = node.create_guard_condition(lambda: None,
-                                            callback_group=ReentrantCallbackGroup())
-        self._wake_hooks.append(guard.trigger)
+    # -- BufferCore's queries: never wait --------------------------------------------------
 
-    def _on_insert(self, parent: str, child: str, stamp_ns: int, static: bool) -> None:
-        self._notify()
+    def lookup_transform_core(self, target_frame: str, source_frame: str,
+                              time: Time | Any = None) -> TransformStamped:
+        """Return ``T_target_source`` at ``time`` now (``Time()``: latest common time)."""
+        return _msg(self.core.lookup_transform(target_frame, source_frame, time_to_ns(time)))
 
-    def _notify(self) -> None:
-        # Lock-free fast path: a waiter registers before it checks, so none is missed.
-        if not self._blocked and not self._waiters:
-            return
-        with self._cond:
-            self._cond.notify_all()
-            waiters = list(self._waiters)
-        for waiter in waiters:
-            if waiter():
-                with self._cond:
-                    if waiter in self._waiters:
-                        self._waiters.remove(waiter)
+    def lookup_transform_full_core(self, target_frame: str, target_time: Time | Any,
+                                   source_frame: str, source_time: Time | Any,
+                                   fixed_frame: str) -> TransformStamped:
+        """Return ``T_target(target_time)_source(source_time)`` through ``fixed_frame`` now."""
+        return _msg(self.core.lookup_transform_full(
+            target_frame, time_to_ns(target_time), source_frame, time_to_ns(source_time),
+            fixed_frame))
 
-    def _wake(self) -> None:
-        for hook in list(self._wake_hooks):
-            try:
-                hook()
-            except Exception:  # noqa: BLE001 - the node may be gone
-                pass
+    def can_transform_core(self, target_frame: str, source_frame: str,
+                           time: Time | Any = None) -> tuple[bool, str]:
+        """Return ``(ok, reason)`` now: the message a lookup would raise, '' when it works."""
+        return self.core.can_transform(target_frame, source_frame, time_to_ns(time),
+                                       return_reason=True)
 
-    # -- queries -------------------------------------------------------------------------
+    def can_transform_full_core(self, target_frame: str, target_time: Time | Any,
+                                source_frame: str, source_time: Time | Any,
+                                fixed_frame: str) -> tuple[bool, str]:
+        """Return ``(ok, reason)`` of the time-travel lookup now."""
+        return self.core.can_transform_full(target_frame, time_to_ns(target_time), source_frame,
+                                            time_to_ns(source_time), fixed_frame,
+                                            return_reason=True)
 
-    @staticmethod
-    def _to_msg(stamped: Any) -> TransformStamped:
-        """Build the ``TransformStamped`` of a core ``StampedTransform`` (target = parent)."""
-        return pose_tuple_to_transform_stamped(stamped.as_tuple(), stamped.target,
-                                               stamped.source, stamped.stamp_ns)
+    def get_latest_common_time(self, target_frame: str, source_frame: str) -> Time:
+        """Return the newest time all links between the frames hold (``Time()``: all static).
 
-    def _block_until(self, ready: Callable[[], bool], timeout: Duration | None) -> bool:
-        timeout_ns = duration_to_ns(timeout)
-        if ready():
-            return True
-        if timeout_ns <= 0:
-            return False
-        deadline = _time.monotonic() + timeout_ns * 1e-9
-        with self._cond:
-            self._blocked += 1
-            try:
-                while True:
-                    # Deliver pending transforms here if no other thread will (the caller may
-                    # be the only thread of the executor); then poll at 200 Hz, else sleep
-                    # until an insert signals.
-                    pumping = False
-                    if self.pump_hooks:
-                        self._cond.release()
-                        try:
-                            for pump in list(self.pump_hooks):
-                                pumping = pump() or pumping
-                        finally:
-                            self._cond.acquire()
-                    if ready():
-                        return True
-                    remaining = deadline - _time.monotonic()
-                    if remaining <= 0:
-                        return False
-                    self._cond.wait(min(remaining, _PUMP_PERIOD_S) if pumping else remaining)
-            finally:
-                self._blocked -= 1
+        As tf2's, a system-clock ``Time``; raises LookupException / ConnectivityException.
+        """
+        return Time(nanoseconds=self.core.get_latest_common_time(target_frame, source_frame),
+                    clock_type=ClockType.SYSTEM_TIME)
 
-    def _can(self, target: str, source: str, time_ns: int) -> bool:
-        try:
-            return bool(self.core.can_transform(target, source, time_ns))
-        except TransformException:
-            return False
+    def all_frames_as_yaml(self) -> str:
+        """Describe every frame as tf2's YAML (parent, broadcaster, rate, newest, oldest)."""
+        return self.core.all_frames_as_yaml()
 
-    def _can_full(self, target: str, target_ns: int, source: str, source_ns: int,
-                  fixed: str) -> bool:
-        try:
-            self.core.lookup_transform_full(target, target_ns, source, source_ns, fixed)
-            return True
-        except TransformException:
-            return False
+    def all_frames_as_string(self) -> str:
+        """List every frame and its parent (``Frame c exists with parent p.``)."""
+        return self.core.all_frames_as_string()
+
+    # -- waiting queries -----------------------------------------------------------------
 
     def lookup_transform(self, target_frame: str, source_frame: str,
-                         time: Time | int | None = None,
+                         time: Time | Any = None,
                          timeout: Duration | None = None) -> TransformStamped:
         """Return ``T_target_source`` at ``time`` (``Time()``: latest) as a TransformStamped.
 
         Waits up to ``timeout`` for the transform, then raises tf2's exception for the reason
-        (LookupException, ConnectivityException, ExtrapolationException).
+        (LookupException, ConnectivityException, an ExtrapolationException).
         """
         time_ns = time_to_ns(time)
-        self._block_until(lambda: self._can(target_frame, source_frame, time_ns), timeout)
-        return self._to_msg(self.core.lookup_transform(target_frame, source_frame, time_ns))
+        if timeout is not None and duration_to_ns(timeout) > 0:
+            self._wait(lambda: self.core.can_transform(target_frame, source_frame, time_ns),
+                       timeout)
+        return _msg(self.core.lookup_transform(target_frame, source_frame, time_ns))
 
-    def lookup_transform_full(self, target_frame: str, target_time: Time | int | None,
-                              source_frame: str, source_time: Time | int | None,
-                              fixed_frame: str,
+    def lookup_transform_full(self, target_frame: str, target_time: Time | Any,
+                              source_frame: str, source_time: Time | Any, fixed_frame: str,
                               timeout: Duration | None = None) -> TransformStamped:
         """Return ``T_target(target_time)_source(source_time)`` through ``fixed_frame``."""
         t_ns, s_ns = time_to_ns(target_time), time_to_ns(source_time)
-        self._block_until(
-            lambda: self._can_full(target_frame, t_ns, source_frame, s_ns, fixed_frame), timeout)
-        return self._to_msg(self.core.lookup_transform_full(target_frame, t_ns, source_frame,
-                                                            s_ns, fixed_frame))
+        if timeout is not None and duration_to_ns(timeout) > 0:
+            self._wait(lambda: self.core.can_transform_full(
+                target_frame, t_ns, source_frame, s_ns, fixed_frame), timeout)
+        return _msg(self.core.lookup_transform_full(target_frame, t_ns, source_frame, s_ns,
+                                                    fixed_frame))
 
     def can_transform(self, target_frame: str, source_frame: str,
-                      time: Time | int | None = None, timeout: Duration | None = None,
+                      time: Time | Any = None, timeout: Duration | None = None,
                       return_debug_tuple: bool = False) -> bool | tuple[bool, str]:
         """Return whether ``T_target_source`` at ``time`` exists, waiting up to ``timeout``."""
         time_ns = time_to_ns(time)
-        ok = self._block_until(lambda: self._can(target_frame, source_frame, time_ns), timeout)
-        if not return_debug_tuple:
-            return ok
-        return self.core.can_transform(target_frame, source_frame, time_ns, return_reason=True)
+        if timeout is not None and duration_to_ns(timeout) > 0:
+            self._wait(lambda: self.core.can_transform(target_frame, source_frame, time_ns),
+                       timeout)
+        return self.core.can_transform(target_frame, source_frame, time_ns,
+                                       return_reason=return_debug_tuple)
 
-    def can_transform_full(self, target_frame: str, target_time: Time | int | None,
-                           source_frame: str, source_time: Time | int | None, fixed_frame: str,
+    def can_transform_full(self, target_frame: str, target_time: Time | Any,
+                           source_frame: str, source_time: Time | Any, fixed_frame: str,
                            timeout: Duration | None = None,
                            return_debug_tuple: bool = False) -> bool | tuple[bool, str]:
         """Return whether the time-travel transform through ``fixed_frame`` exists."""
         t_ns, s_ns = time_to_ns(target_time), time_to_ns(source_time)
-        ok = self._block_until(
-            lambda: self._can_full(target_frame, t_ns, source_frame, s_ns, fixed_frame), timeout)
-        if not return_debug_tuple:
-            return ok
+        if timeout is not None and duration_to_ns(timeout) > 0:
+            self._wait(lambda: self.core.can_transform_full(
+                target_frame, t_ns, source_frame, s_ns, fixed_frame), timeout)
         return self.core.can_transform_full(target_frame, t_ns, source_frame, s_ns, fixed_frame,
-                                            return_reason=True)
+                                            return_reason=return_debug_tuple)
 
-    # -- futures -------------------------------------------------------------------------
+    def _wait(self, ready: Callable[[], bool], timeout: Duration) -> bool:
+        return self.core.wait_until(ready, _seconds(timeout))
 
-    def _future(self, attempt: Callable[[], TransformStamped | None], what: str,
-                timeout: Duration | None) -> Future:
-        """Complete a future with ``attempt()`` once it is not None; fail after ``timeout``."""
-        fut = Future()
-        lock = threading.Lock()
-
-        def waiter() -> bool:
-            if fut.done():
-                return True
-            try:
-                value = attempt()
-            except Exception as err:  # noqa: BLE001 - hand it to the future
-                with lock:
-                    if not fut.done():
-                        fut.set_exception(err)
-                self._wake()
-                return True
-            if value is None:
-                return False
-            with lock:
-                if not fut.done():
-                    fut.set_result(value)
-            self._wake()
-            return True
-
-        # Register before the first attempt, so a transform arriving in between is not missed.
-        with self._cond:
-            self._waiters.append(waiter)
-        if waiter():
-            with self._cond:
-                if waiter in self._waiters:
-                    self._waiters.remove(waiter)
-            return fut
-        timeout_ns = duration_to_ns(timeout)
-        if timeout_ns > 0:
-            def expire() -> None:
-                with lock:
-                    if fut.done():
-                        return
-                    fut.set_exception(TimeoutException(
-                        f'{what}: not available within {timeout_ns * 1e-9:g} s'))
-                with self._cond:
-                    if waiter in self._waiters:
-                        self._waiters.remove(waiter)
-                self._wake()
-            _DEADLINES.call_at(_time.monotonic() + timeout_ns * 1e-9, expire)
-        return fut
+    # -- futures and coroutines ------------------------------------------------------------
 
     def wait_for_transform_async(self, target_frame: str, source_frame: str,
-                                 time: Time | int | None = None,
+                                 time: Time | Any = None,
                                  timeout: Duration | None = None) -> Future:
         """Return a future done with the ``TransformStamped`` once it can be looked up.
 
         With ``timeout`` the future fails with ``TimeoutException`` when it passes.
         """
         time_ns = time_to_ns(time)
+        return self._future(
+            lambda: self.core.lookup_transform(target_frame, source_frame, time_ns),
+            f'transform {source_frame} -> {target_frame}', timeout)
 
-        def attempt() -> TransformStamped | None:
-            if not self._can(target_frame, source_frame, time_ns):
-                return None
-            return self._to_msg(self.core.lookup_transform(target_frame, source_frame, time_ns))
-        return self._future(attempt, f'transform {source_frame} -> {target_frame}', timeout)
-
-    def wait_for_transform_full_async(self, target_frame: str, target_time: Time | int | None,
-                                      source_frame: str, source_time: Time | int | None,
+    def wait_for_transform_full_async(self, target_frame: str, target_time: Time | Any,
+                                      source_frame: str, source_time: Time | Any,
                                       fixed_frame: str,
                                       timeout: Duration | None = None) -> Future:
         """Return a future of the time-travel transform (see ``wait_for_transform_async``)."""
         t_ns, s_ns = time_to_ns(target_time), time_to_ns(source_time)
+        return self._future(
+            lambda: self.core.lookup_transform_full(target_frame, t_ns, source_frame, s_ns,
+                                                    fixed_frame),
+            f'transform {source_frame} -> {target_frame} via {fixed_frame}', timeout)
 
-        def attempt() -> TransformStamped | None:
+    async def lookup_transform_async(self, target_frame: str, source_frame: str,
+                                     time: Time | Any = None,
+                                     timeout: Duration | None = None) -> TransformStamped:
+        """Coroutine: wait until ``T_target_source`` exists and return it (tf2_ros's)."""
+        return await self.wait_for_transform_async(target_frame, source_frame, time, timeout)
+
+    async def lookup_transform_full_async(self, target_frame: str, target_time: Time | Any,
+                                          source_frame: str, source_time: Time | Any,
+                                          fixed_frame: str,
+                                          timeout: Duration | None = None) -> TransformStamped:
+        """Coroutine: wait for the time-travel transform and return it (tf2_ros's)."""
+        return await self.wait_for_transform_full_async(
+            target_frame, target_time, source_frame, source_time, fixed_frame, timeout)
+
+    def _future(self, lookup: Callable[[], StampedTransform], what: str,
+                timeout: Duration | None) -> Future:
+        """Return a future the core's waiter completes (inserts) or fails (its deadline)."""
+        executor = self.node.executor if self.node is not None else None
+        fut = Future(executor=executor)
+
+        def check() -> bool:
+            if fut.done():
+                return True
             try:
-                found = self.core.lookup_transform_full(target_frame, t_ns, source_frame, s_ns,
-                                                        fixed_frame)
+                found = lookup()
+            except InvalidArgumentException as err:  # never becomes possible
+                fut.set_exception(err)
+                return True
             except TransformException:
-                return None
-            return self._to_msg(found)
-        return self._future(attempt, f'transform {source_frame} -> {target_frame} via '
-                            f'{fixed_frame}', timeout)
+                return False
+            fut.set_result(_msg(found))
+            return True
 
-    def lookup_transform_async(self, target_frame: str, source_frame: str,
-                               time: Time | int | None = None,
-                               timeout: Duration | None = None) -> Future:
-        """Return a future of ``T_target_source`` (awaitable in a coroutine callback)."""
-        return self.wait_for_transform_async(target_frame, source_frame, time, timeout)
+        timeout_s = _seconds(timeout) if timeout is not None and _seconds(timeout) > 0 else None
 
-    def lookup_transform_full_async(self, target_frame: str, target_time: Time | int | None,
-                                    source_frame: str, source_time: Time | int | None,
-                                    fixed_frame: str,
-                                    timeout: Duration | None = None) -> Future:
-        """Return a future of the time-travel transform."""
-        return self.wait_for_transform_full_async(target_frame, target_time, source_frame,
-                                                  source_time, fixed_frame, timeout)
-
-    # -- transforming messages -----------------------------------------------------------
-
-    def transform(self, object_stamped: Any, target_frame: str,
-                  timeout: Duration | None = None, new_type: Any = None) -> Any:
-        """Express a stamped message in ``target_frame`` at its own stamp.
-
-        Supports PointStamped, PoseStamped, Vector3Stamped (rotated only) and
-        PoseWithCovarianceStamped (covariance rotated too). The result's header is the
-        transform's: ``frame_id`` = ``target_frame``, stamp = the transform's stamp.
-        """
-        if new_type is not None and new_type is not type(object_stamped):
-            raise TypeError('new_type conversion is not supported; transform returns the input '
-                            'type')
-        if type(object_stamped) not in supported_types():
-            raise TypeError(f'cannot transform {type(object_stamped).__name__}: supported are '
-                            + ', '.join(t.__name__ for t in supported_types()))
-        transform = self.lookup_transform(target_frame, object_stamped.header.frame_id,
-                                          object_stamped.header.stamp, timeout)
-        return do_transform(object_stamped, transform)
-
-    def transform_full(self, object_stamped: Any, target_frame: str, target_time: Time | int,
-                       fixed_frame: str, timeout: Duration | None = None) -> Any:
-        """Express a stamped message in ``target_frame`` at ``target_time`` via ``fixed_frame``."""
-        transform = self.lookup_transform_full(
-            target_frame, target_time, object_stamped.header.frame_id,
-            object_stamped.header.stamp, fixed_frame, timeout)
-        return do_transform(object_stamped, transform)
-
-    # -- introspection -------------------------------------------------------------------
-
-    def all_frames_as_yaml(self) -> str:
-        """Describe every frame as YAML (parent, broadcaster, rate, most recent, oldest)."""
-        return self.core.all_frames_as_yaml()
-
-    def all_frames_as_string(self) -> str:
-        """List every frame and its parent as text."""
-        return self.core.all_frames_as_string()
-
-    # tf2's BufferCore names (no waiting), for code that calls them directly.
-    def lookup_transform_core(self, target_frame: str, source_frame: str,
-                              time: Time | int | None = None) -> TransformStamped:
-        """Return ``T_target_source`` now, without waiting (tf2's ``lookup_transform_core``)."""
-        return self._to_msg(self.core.lookup_transform(target_frame, source_frame,
-                                                       time_to_ns(time)))
-
-    def can_transform_core(self, target_frame: str, source_frame: str,
-                           time: Time | int | None = None) -> tuple[bool, str]:
-        """Return ``(ok, reason)`` now, without waiting (tf2's ``can_transform_core``)."""
-        return self.core.can_transform(target_frame, source_frame, time_to_ns(time),
-                                       return_reason=True)
+        def expire() -> None:
+            if not fut.done():
+                fut.set_exception(TimeoutException(
+                    f'{what}: not available within {timeout_s:g} s'))
+        waiter = self.core.add_waiter(check, timeout_s, expire)
+        # A done callback makes a future with an executor wake it when done from another
+        # thread; it also drops the waiter of a future cancelled by its user.
+        fut.add_done_callback(lambda _: waiter.cancel())
+        return fut
 
     # tf2_ros / ROS 1 camelCase names.
     lookupTransform = lookup_transform  # noqa: N815

@@ -1,22 +1,32 @@
-"""``TransformListener``: subscribe ``/kin/tf`` and ``/kin/tf_static`` and feed a ``Buffer``.
+"""``TransformListener``: subscribe ``/tf`` and ``/tf_static`` (``tf2_msgs/TFMessage``).
 
-As tf2_ros's listener, with the kin_ros transport (one ``TransformStamped`` per message). Its
-subscriptions live in a reentrant callback group, so under a ``MultiThreadedExecutor`` a
-callback may block in ``buffer.lookup_transform(..., timeout=...)`` while transforms keep
-arriving; under a ``SingleThreadedExecutor`` (or none) such a wait takes the queued messages
-itself. With ``spin_thread=True`` the listener spins its subscriptions on a private node and
-executor in a thread of its own.
+tf2_ros Jazzy's listener: ``TransformListener(buffer, node, *, spin_thread=False, qos=None,
+static_qos=None)`` with its QoS (``/tf`` reliable, volatile, keep last 100; ``/tf_static``
+reliable, transient local, keep last 100) and each message's transforms inserted in order, so
+kin_ros hears every tf2 broadcaster of the graph and tf2 hears kin_ros's. Its subscriptions
+live in a reentrant callback group, so under a ``MultiThreadedExecutor`` a callback may block
+in ``buffer.lookup_transform(..., timeout=...)`` while transforms keep arriving.
 
-When the node's clock jumps back (sim time restarted, a bag looped), the dynamic transforms
-are cleared (static ones stay) and a warning says so.
+Beyond tf2_ros's:
+
+- with ``spin_thread=True`` only the listener's subscriptions are spun, on a private node in
+  its own thread (tf2_ros spins the whole node there);
+- where no other thread would deliver (a single-threaded executor, or none), a blocking wait
+  of the buffer takes the queued messages itself: the listener is a feeder of the core's wait
+  (``TransformBuffer.add_feeder``); reassigning ``listener.buffer`` moves it;
+- the authority of a transform is the publishing node when it is the topic's only publisher
+  (tf2_ros says ``default_authority``); ``message_hooks`` see every accepted transform;
+- when the node's clock jumps back (sim time restarted, a bag looped) the dynamic transforms
+  are cleared (static ones stay) and a warning says so; extra keywords ``topic``,
+  ``static_topic`` and ``jump_back_threshold``.
 """
 
 from __future__ import annotations
 
 import threading
 import time as _time
+from typing import Any, Callable
 
-from geometry_msgs.msg import TransformStamped
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import ClockChange, JumpThreshold, TimeJump
@@ -24,9 +34,10 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.ros.buffer import Buffer
-from kin_ros.ros.qos import TF_STATIC_DEPTH, TF_STATIC_TOPIC, TF_TOPIC, tf_qos, tf_static_qos
+from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC, tf_qos, tf_static_qos
 
 __all__ = ['TransformListener', 'UNKNOWN_AUTHORITY']
 
@@ -67,37 +78,43 @@ class _Authority:
         return self.name
 
 
-class TransformListener:
-    """Feed ``buffer`` from the transform topics of ``node``'s graph.
+def _profile(qos: QoSProfile | int | None, default: Callable[..., QoSProfile],
+             what: str) -> QoSProfile:
+    if qos is None:
+        return default()
+    if isinstance(qos, int) and not isinstance(qos, bool):
+        return default(qos)
+    if not isinstance(qos, QoSProfile):
+        raise TypeError(f'{what} must be a QoSProfile or a history depth, got '
+                        f'{type(qos).__name__}')
+    return qos
 
-    ``TransformListener(buffer, node, *, spin_thread=False, qos=None, static_qos=None,
-    topic='/kin/tf', static_topic='/kin/tf_static', static_depth=1000)``. The static reader
-    depth must hold the static transforms of all broadcasters a late join delivers at once.
-    """
+
+class TransformListener:
+    """Feed ``buffer`` from the ``/tf`` and ``/tf_static`` topics of ``node``'s graph."""
 
     def __init__(self, buffer: Buffer, node: Node, *, spin_thread: bool = False,
-                 qos: QoSProfile | int | None = None, static_qos: QoSProfile | None = None,
+                 qos: QoSProfile | int | None = None,
+                 static_qos: QoSProfile | int | None = None,
                  topic: str = TF_TOPIC, static_topic: str = TF_STATIC_TOPIC,
-                 static_depth: int = TF_STATIC_DEPTH,
-                 jump_back_threshold: Duration | None = None):
-        """Subscribe both topics and register the clock-jump handler on ``node``'s clock."""
+                 jump_back_threshold: Duration | None = None) -> None:
+        """Subscribe both topics and register the clock-jump handler on ``node``'s clock.
+
+        ``qos``/``static_qos``: a profile or a keep-last depth (tf2_ros's defaults above).
+        """
         if jump_back_threshold is None:
             jump_back_threshold = DEFAULT_JUMP_BACK
-        if qos is None:
-            qos = tf_qos()
-        elif isinstance(qos, int):
-            qos = tf_qos(qos)
-        if static_qos is None:
-            static_qos = tf_static_qos(static_depth)
-        self.buffer = buffer
+        qos = _profile(qos, tf_qos, 'qos')
+        static_qos = _profile(static_qos, tf_static_qos, 'static_qos')
         self.node = node
         self.spin_thread = spin_thread
         self.jumps_back = 0
-        self._executor: SingleThreadedExecutor | None = None
+        self.executor: SingleThreadedExecutor | None = None
         self._thread: threading.Thread | None = None
-        #: ``hook(msg, authority, static)`` for every transform the buffer accepted (tools
-        #: use it; refused ones are logged by the buffer).
-        self.message_hooks: list = []
+        self._buffer: Buffer | None = None
+        #: ``hook(transform, authority, static)`` for every transform the buffer accepted
+        #: (tools use it; refused ones are logged by the buffer).
+        self.message_hooks: list[Callable[[Any, str, bool], None]] = []
         if spin_thread:
             # A private node in the same context, spun by its own executor and thread.
             self._sub_node = rclpy.create_node(
@@ -105,32 +122,55 @@ class TransformListener:
                 context=node.context, start_parameter_services=False, enable_rosout=False)
         else:
             self._sub_node = node
+        # Default callback group is mutually exclusive, which would prevent waiting for
+        # transforms from another callback in the same group (as tf2_ros says).
         self.group = ReentrantCallbackGroup()
-        self.sub = self._sub_node.create_subscription(
-            TransformStamped, topic, self.callback, qos, callback_group=self.group)
-        self.sub_static = self._sub_node.create_subscription(
-            TransformStamped, static_topic, self.static_callback, static_qos,
+        self.tf_sub = self._sub_node.create_subscription(
+            TFMessage, topic, self.callback, qos, callback_group=self.group)
+        self.tf_static_sub = self._sub_node.create_subscription(
+            TFMessage, static_topic, self.static_callback, static_qos,
             callback_group=self.group)
         # The resolved names (after remapping) are what the graph knows.
-        self._authority = _Authority(self._sub_node, self.sub.topic_name)
-        self._static_authority = _Authority(self._sub_node, self.sub_static.topic_name)
-        buffer.attach_node(self._sub_node)
-        if not spin_thread:
-            buffer.pump_hooks.append(self._pump_if_needed)
+        self._authority = _Authority(self._sub_node, self.tf_sub.topic_name)
+        self._static_authority = _Authority(self._sub_node, self.tf_static_sub.topic_name)
+        self.buffer = buffer
         self._jump_handle = node.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(
                 nanoseconds=-abs(jump_back_threshold.nanoseconds)), on_clock_change=True),
             post_callback=self._on_jump)
         if spin_thread:
-            self._executor = SingleThreadedExecutor(context=node.context)
-            self._executor.add_node(self._sub_node)
+            self.executor = SingleThreadedExecutor(context=node.context)
+            self.executor.add_node(self._sub_node)
             self._thread = threading.Thread(target=self._spin, name='kin_ros_tf_listener',
                                             daemon=True)
             self._thread.start()
 
+    # tf2_ros's attribute names of the subscriptions, and kin_ros's older ones.
+    @property
+    def sub(self):  # noqa: D102 - alias
+        return self.tf_sub
+
+    @property
+    def sub_static(self):  # noqa: D102 - alias
+        return self.tf_static_sub
+
+    @property
+    def buffer(self) -> Buffer:
+        """The buffer fed (assignable, as in tf2_ros; the feeder moves with it)."""
+        return self._buffer
+
+    @buffer.setter
+    def buffer(self, buffer: Buffer) -> None:
+        old = self._buffer
+        if old is not None and hasattr(old, 'core'):
+            old.core.remove_feeder(self._feed)
+        self._buffer = buffer
+        if not self.spin_thread and hasattr(buffer, 'core'):
+            buffer.core.add_feeder(self._feed)
+
     def _spin(self) -> None:
         try:
-            self._executor.spin()
+            self.executor.spin()
         except (ExternalShutdownException, rclpy.executors.ShutdownException):
             pass
         except Exception:  # noqa: BLE001 - the context is shutting down
@@ -138,29 +178,34 @@ class TransformListener:
 
     # -- callbacks -----------------------------------------------------------------------
 
-    def callback(self, msg: TransformStamped) -> None:
-        """Insert a dynamic transform from ``/kin/tf``, then any others already waiting."""
-        self._insert(msg, False)
-        self._drain(self.sub, False)
+    def callback(self, data: TFMessage) -> None:
+        """Insert the transforms of a ``/tf`` message, then of any others already waiting."""
+        self._insert_all(data, False)
+        self._drain(self.tf_sub, False)
 
-    def static_callback(self, msg: TransformStamped) -> None:
-        """Insert a static transform from ``/kin/tf_static``, then any others waiting."""
-        self._insert(msg, True)
-        self._drain(self.sub_static, True)
+    def static_callback(self, data: TFMessage) -> None:
+        """Insert the transforms of a ``/tf_static`` message, then of any others waiting."""
+        self._insert_all(data, True)
+        self._drain(self.tf_static_sub, True)
 
-    def _insert(self, msg: TransformStamped, static: bool) -> None:
+    def _insert_all(self, data: TFMessage, static: bool) -> None:
         authority = (self._static_authority if static else self._authority).get()
-        if static:
-            ok = self.buffer.set_transform_static(msg, authority)
-        else:
-            ok = self.buffer.set_transform(msg, authority)
-            if not ok and self._ahead_of_clock(msg):
-                self.buffer.clear()
-                ok = self.buffer.set_transform(msg, authority)
-        if not ok:
-            return  # refused (and logged): the tools' statistics describe the buffer's data
-        for hook in self.message_hooks:
-            hook(msg, authority, static)
+        buffer = self._buffer
+        insert = getattr(buffer, '_insert', None)
+        hooks = self.message_hooks
+        for transform in data.transforms:
+            if insert is None:  # another BufferInterface: tf2_ros's calls, nothing returned
+                (buffer.set_transform_static if static else buffer.set_transform)(
+                    transform, authority)
+                ok = True
+            else:
+                ok = insert(transform, authority, static)
+                if not ok and not static and self._ahead_of_clock(transform):
+                    buffer.clear()
+                    ok = insert(transform, authority, static)
+            if ok and hooks:
+                for hook in hooks:
+                    hook(transform, authority, static)
 
     def _drain(self, sub, static: bool, limit: int = DRAIN_LIMIT) -> int:
         """Take up to ``limit`` queued messages of ``sub`` directly and insert them.
@@ -177,21 +222,21 @@ class TransformListener:
                 return count
             if taken is None:
                 return count
-            self._insert(taken[0], static)
+            self._insert_all(taken[0], static)
             count += 1
         return count
 
-    def _ahead_of_clock(self, msg: TransformStamped) -> bool:
+    def _ahead_of_clock(self, msg: Any) -> bool:
         """Say whether ``msg`` was refused because its frame holds data from before a jump.
 
         After the clock jumped back, a transform of the old timeline still in flight can
         arrive after the buffer was cleared; its frame then refuses the whole new timeline as
         old data. Such data is more than the cache window ahead of the node's clock.
         """
-        core = self.buffer.core
+        core = self._buffer.core
         if not (core.last_rejection or '').startswith('TF_OLD_DATA'):
             return False
-        latest = core.latest_stamp_ns(msg.child_frame_id.lstrip('/'))
+        latest = core.latest_stamp_ns(msg.child_frame_id.lstrip('/') or '?')
         now = self.node.get_clock().now().nanoseconds
         if latest is None or now <= 0 or latest <= now + core.cache_time_ns:
             return False
@@ -212,10 +257,10 @@ class TransformListener:
         self.node.get_logger().warning(
             f'{what[0].upper()}{what[1:]}: clearing the transform buffer (dynamic transforms; '
             'static ones kept)')
-        self.buffer.clear()
+        self._buffer.clear()
 
-    def _pump_if_needed(self) -> bool:
-        """Take waiting messages in the caller's thread when no other thread would.
+    def _feed(self) -> bool:
+        """Take waiting messages in a blocked waiter's thread when no other thread would.
 
         A blocking wait in a callback of a single-threaded executor (``rclpy.spin(node)``),
         or on a node no executor spins, would otherwise hold the only thread that delivers
@@ -224,8 +269,8 @@ class TransformListener:
         executor = self._sub_node.executor
         if executor is not None and not isinstance(executor, SingleThreadedExecutor):
             return False
-        self._drain(self.sub, False)
-        self._drain(self.sub_static, True)
+        self._drain(self.tf_sub, False)
+        self._drain(self.tf_static_sub, True)
         return True
 
     # -- teardown ------------------------------------------------------------------------
@@ -236,14 +281,15 @@ class TransformListener:
             self._jump_handle.unregister()
         except Exception:  # noqa: BLE001
             pass
-        if self._pump_if_needed in self.buffer.pump_hooks:
-            self.buffer.pump_hooks.remove(self._pump_if_needed)
-        self._sub_node.destroy_subscription(self.sub)
-        self._sub_node.destroy_subscription(self.sub_static)
-        if self._executor is not None:
-            self._executor.shutdown(timeout_sec=2.0)
+        if self._buffer is not None and hasattr(self._buffer, 'core'):
+            self._buffer.core.remove_feeder(self._feed)
+        self._sub_node.destroy_subscription(self.tf_sub)
+        self._sub_node.destroy_subscription(self.tf_static_sub)
+        if self.executor is not None:
+            self.executor.shutdown(timeout_sec=2.0)
             if self._thread is not None:
                 self._thread.join(timeout=2.0)
             self._sub_node.destroy_node()
+            self.executor = None
 
     destroy = unregister

@@ -31,7 +31,9 @@ class Waiter:
         self.on_timeout = on_timeout
         self.deadline = deadline
         self.done = False
-        self._lock = threading.Lock()
+        # Re-entrant: ``check``/``on_timeout`` may end their own waiter (a future's done
+        # callback cancelling it) while it runs.
+        self._lock = threading.RLock()
         self._owner = owner
 
     def poll(self) -> bool:

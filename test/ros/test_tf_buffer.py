@@ -144,7 +144,8 @@ def test_invalid_transform_is_rejected_not_raised():
     buffer = Buffer()
     msg = to_transform_stamped(Transform(), 'a', 'b', 0)
     msg.transform.rotation.w = 0.0
-    assert buffer.set_transform(msg, 'test') is False
+    assert buffer.set_transform(msg, 'test') is None               # tf2_ros returns None
+    assert buffer.core.last_rejection.startswith('TF_DENORMALIZED_QUATERNION')
     assert not buffer.can_transform('a', 'b', Time())
 
 

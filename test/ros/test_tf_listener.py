@@ -4,13 +4,13 @@ from pathlib import Path
 import sys
 import threading
 
-from geometry_msgs.msg import TransformStamped
 import numpy as np
 import pytest
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.geometry import Transform
 from kin_ros.ros import (
@@ -40,14 +40,14 @@ def _close(T_a: Transform, T_b: Transform, atol: float) -> bool:
 
 
 def test_interpolated_lookups_follow_a_100hz_broadcast(spawn, probe):
-    raw = probe.collect(TransformStamped, '/kin/tf')
+    raw = probe.collect(TFMessage, '/tf')
     buffer = Buffer(node=probe.node)
     TransformListener(buffer, probe.node)
     helper = spawn([sys.executable, HELPER, 'dynamic', '--rate', '100'])
     assert wait_for(lambda: len(raw) >= 60, 30), spawn.output(helper)
     assert wait_for(lambda: buffer.can_transform('odom', 'base_link', Time()), 30)
-    samples = sorted(((time_msg_to_ns(m.header.stamp), m) for m in list(raw)[-50:]),
-                     key=lambda s: s[0])
+    samples = sorted(((time_msg_to_ns(m.header.stamp), m)
+                      for msg in list(raw)[-50:] for m in msg.transforms), key=lambda s: s[0])
     # The probe's own subscription may have seen the newest sample before the listener did.
     assert wait_for(lambda: buffer.can_transform('odom', 'base_link',
                                                  Time(nanoseconds=samples[-1][0])), 30)
@@ -78,7 +78,7 @@ def test_remapped_topic(spawn, probe):
     TransformListener(remapped, probe.node, topic='/robot/tf')
     TransformListener(default, probe.node)
     helper = spawn([sys.executable, HELPER, 'dynamic', '--rate', '50', '--ros-args', '-r',
-                    '/kin/tf:=/robot/tf'])
+                    '/tf:=/robot/tf'])
     assert wait_for(lambda: remapped.can_transform('odom', 'base_link', Time()), 30), \
         spawn.output(helper)
     latest = remapped.lookup_transform('odom', 'base_link', Time())
@@ -223,9 +223,15 @@ def test_async_waits_in_a_single_threaded_executor(isolated, probe):
 
 def test_future_times_out_without_an_executor():
     buffer = Buffer()
-    fut = buffer.lookup_transform_async('a', 'b', Time(), timeout=Duration(seconds=0.2))
+    fut = buffer.wait_for_transform_async('a', 'b', Time(), timeout=Duration(seconds=0.2))
     assert wait_for(fut.done, 10)
     assert isinstance(fut.exception(), TimeoutException)
+    # The coroutine (tf2_ros's lookup_transform_async) raises it where it is awaited.
+    coro = buffer.lookup_transform_async('a', 'b', Time(), timeout=Duration(seconds=0.2))
+    coro.send(None)
+    assert wait_for(lambda: buffer.core._async == [], 10)
+    with pytest.raises(TimeoutException, match='a: not available within 0.2 s'):
+        coro.send(None)
     # Without a timeout it waits as long as it takes, then completes.
     fut = buffer.wait_for_transform_async('a', 'b', Time())
     buffer.set_transform_static(to_transform_stamped(Transform(None, [1.0, 0, 0]), 'a', 'b', 0),

@@ -10,6 +10,7 @@ target frame) and ``child_frame_id`` the child (tf2's source frame).
 
 from __future__ import annotations
 
+import os
 from typing import Sequence
 
 from builtin_interfaces.msg import Duration as DurationMsg
@@ -20,6 +21,7 @@ from geometry_msgs.msg import Transform as TransformMsg
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.time import Time
+from std_msgs.msg import Header
 
 from kin_ros.geometry import Quaternion, Transform
 
@@ -35,6 +37,9 @@ __all__ = [
 ]
 
 _NS_PER_S = 1_000_000_000
+#: rosidl's switch for field checks in generated message classes (read once, as they do).
+_CHECK_FIELDS = os.getenv('ROS_PYTHON_CHECK_FIELDS', default='') == '1'
+_new = object.__new__
 
 
 def ns_to_time_msg(stamp_ns: int) -> TimeMsg:
@@ -151,16 +156,36 @@ def pose_tuple_to_transform_stamped(pose: tuple[float, ...], parent: str, child:
     """Build a ``TransformStamped`` from the core's ``(qw, qx, qy, qz, tx, ty, tz)`` tuple.
 
     The fast path of lookups (no ``Transform`` object); ``parent`` goes to ``header.frame_id``.
+    The generated constructors cost about 20 us here (six nested ``__init__`` with defaults,
+    each field through its checking setter); this fills the same slots directly with values
+    of the declared types, so the message is the one the constructors would build (about 1 us).
+    With ``ROS_PYTHON_CHECK_FIELDS=1`` it takes the checked path.
     """
     qw, qx, qy, qz, tx, ty, tz = pose
-    msg = TransformStamped()
     sec, nanosec = divmod(int(stamp_ns), _NS_PER_S)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    tr, rot = msg.transform.translation, msg.transform.rotation
-    tr.x, tr.y, tr.z = float(tx), float(ty), float(tz)
-    rot.x, rot.y, rot.z, rot.w = float(qx), float(qy), float(qz), float(qw)
+    if _CHECK_FIELDS or not (isinstance(parent, str) and isinstance(child, str)):
+        msg = TransformStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.header.frame_id = parent
+        msg.child_frame_id = child
+        tr, rot = msg.transform.translation, msg.transform.rotation
+        tr.x, tr.y, tr.z = float(tx), float(ty), float(tz)
+        rot.x, rot.y, rot.z, rot.w = float(qx), float(qy), float(qz), float(qw)
+        return msg
+    stamp = _new(TimeMsg)
+    stamp._sec, stamp._nanosec, stamp._check_fields = sec, nanosec, False
+    header = _new(Header)
+    header._stamp, header._frame_id, header._check_fields = stamp, parent, False
+    tr = _new(Vector3)
+    tr._x, tr._y, tr._z, tr._check_fields = float(tx), float(ty), float(tz), False
+    rot = _new(QuaternionMsg)
+    rot._x, rot._y, rot._z, rot._w = float(qx), float(qy), float(qz), float(qw)
+    rot._check_fields = False
+    transform = _new(TransformMsg)
+    transform._translation, transform._rotation, transform._check_fields = tr, rot, False
+    msg = _new(TransformStamped)
+    msg._header, msg._child_frame_id, msg._transform, msg._check_fields = (
+        header, child, transform, False)
     return msg
 
 
