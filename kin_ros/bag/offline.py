@@ -69,7 +69,12 @@ def transforms_in(path: str | os.PathLike, topics: Iterable[str] | None = None):
         return
     for topic, msg, log_time in read_messages(path, wanted):
         for stamped in getattr(msg, 'transforms', None) or [msg]:
-            T, parent, child, stamp_ns = from_transform_stamped(stamped)
+            try:
+                T, parent, child, stamp_ns = from_transform_stamped(stamped)
+            except (ValueError, TypeError, AttributeError):
+                # Not a transform (a zero quaternion, NaN, a damaged file without CRCs): skipped,
+                # as tf2 refuses it on a live topic.
+                continue
             yield topic, T, parent, child, stamp_ns, log_time
 
 
@@ -89,8 +94,12 @@ def buffer_from_bag(path: str | os.PathLike, topics: Iterable[str] | None = None
     buffer = TransformBuffer(cache_time_ns=int(cache_time_ns))
     rejected = 0
     for topic, T, parent, child, stamp_ns, _ in transforms_in(path, topics):
-        if not buffer.set_transform(T, parent=parent, child=child, stamp_ns=stamp_ns,
-                                    static=_is_static(topic), authority=str(path)):
+        try:
+            accepted = buffer.set_transform(T, parent=parent, child=child, stamp_ns=stamp_ns,
+                                            static=_is_static(topic), authority=str(path))
+        except (ValueError, TypeError):
+            accepted = False   # bad frame names or stamps: refused, as tf2 refuses them live
+        if not accepted:
             rejected += 1
     buffer.rejected_count = rejected  # type: ignore[attr-defined]
     return buffer
