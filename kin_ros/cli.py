@@ -32,10 +32,13 @@ def _stamp(ns: int) -> str:
     return f'{when:%b %d %Y %H:%M:%S}.{nsec:09d} ({sec}.{nsec:09d})'
 
 
-def format_info(path: str) -> str:
-    """Return ``ros2 bag info``'s report of a recording (plus compression and rates)."""
+def format_info(path: str, verify: bool = False) -> str:
+    """Return ``ros2 bag info``'s report of a recording (plus compression and rates).
+
+    ``verify`` reads every chunk, so damage inside a file with an intact index is reported.
+    """
     from kin_ros.bag.reader import summary
-    s = summary(path)
+    s = summary(path, verify=verify)
     meta = s.metadata or {}
     label = 'Files:'
     lines = []
@@ -66,7 +69,7 @@ def format_info(path: str) -> str:
 
 
 def _cmd_info(ns: argparse.Namespace) -> int:
-    print(format_info(ns.path))
+    print(format_info(ns.path, verify=ns.verify))
     return 0
 
 
@@ -102,6 +105,9 @@ def add_bag_parser(sub: argparse._SubParsersAction) -> None:
     verbs = bag.add_subparsers(dest='verb', required=True, metavar='VERB')
     info = verbs.add_parser('info', help='duration, times, size, compression, topics')
     info.add_argument('path', help='a .mcap file or a bag directory')
+    info.add_argument('--verify', action='store_true',
+                      help='read every chunk (CRCs, decompression) and report any damage; '
+                      'counts are then what can be read')
     info.set_defaults(handler=_cmd_info)
     plot = verbs.add_parser('plot', help='draw every odometry path to an image')
     plot.add_argument('path')

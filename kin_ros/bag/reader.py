@@ -401,8 +401,12 @@ class BagSummary:
         return max(0, self.end_ns - self.start_ns)
 
 
-def summary(path: str | os.PathLike) -> BagSummary:
-    """Summarize a recording from its summary sections (reading the chunks of files without)."""
+def summary(path: str | os.PathLike, *, verify: bool = False) -> BagSummary:
+    """Summarize a recording from its summary sections (reading the chunks of files without).
+
+    ``verify=True`` reads every chunk of every file (CRCs, decompression, records), so the
+    counts are what can be read and ``problems`` names every damaged chunk.
+    """
     path = Path(path)
     files = bag_files(path)
     bag_types = _bag_topic_types(path)
@@ -423,7 +427,7 @@ def summary(path: str | os.PathLike) -> BagSummary:
             chunks += len(layout.chunks)
             compression.update(ref.compression or 'none' for ref in layout.chunks)
             stats = layout.statistics
-            if layout.indexed and stats is not None:
+            if layout.indexed and stats is not None and not verify:
                 times: dict[int, tuple[int, int]] = {}
                 for index in layout.chunk_indexes:
                     for cid, (_, lo, hi) in f.mf.message_index_times(index).items():

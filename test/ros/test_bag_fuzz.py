@@ -217,3 +217,29 @@ def test_damaged_recordings_give_intact_messages_or_one_bag_error(original, tmp_
         signal.signal(signal.SIGALRM, old)
     # The damages are varied enough to mean something: every kind ran, some files lost nothing.
     assert all(stats[k] for k in ('flip', 'zero', 'cut', 'copy', 'truncate')), stats
+
+
+def test_one_bad_chunk_in_the_middle_is_reported_once_and_the_rest_salvaged(original, tmp_path):
+    start, end, messages, _ = original['chunks'][6]
+    data = bytearray(original['data'])
+    data[(start + end) // 2] ^= 0x01     # inside the compressed records: the CRC fails
+    path = tmp_path / 'bad.mcap'
+    path.write_bytes(bytes(data))
+    total = sum(original['all'].values())
+    with pytest.warns(BagWarning) as caught:
+        got = list(read_messages(path, raw=True))
+    texts = [str(w.message) for w in caught if issubclass(w.category, BagWarning)]
+    assert len(texts) == 1, texts
+    assert f'chunk at byte {start} lost' in texts[0] and f'{len(messages)} messages' in texts[0]
+    assert f'read {total - len(messages)} of {total} messages' in texts[0]
+    assert Counter((t, lt, d) for t, d, lt in got) == original['all'] - Counter(messages)
+    # The index is intact: summary() trusts it unless asked to verify every chunk.
+    assert summary(path).message_count == total
+    checked = summary(path, verify=True)
+    assert checked.message_count == total - len(messages) and not checked.complete
+    assert f'chunk at byte {start} lost' in checked.problems[0]
+    text = format_info(str(path), verify=True)
+    assert 'State:' in text and 'kin_ros bag recover' in text
+    report = recover(path, tmp_path / 'fixed.mcap')
+    assert report.total == total - len(messages)
+    assert 'chunk at byte' in report.files['bad.mcap']
