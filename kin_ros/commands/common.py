@@ -9,6 +9,7 @@ import argparse
 from collections import deque
 import difflib
 import math
+import os
 from typing import Iterable
 
 __all__ = ['CommandError', 'add_qos_arguments', 'close_names', 'unknown', 'absolute_node_name',
@@ -45,7 +46,8 @@ def unknown(kind: str, name: str, candidates: Iterable[str]) -> CommandError:
     elif candidates:
         hint = f' ({len(candidates)} {kind}s exist: `kin_ros {kind} list`)'
     else:
-        hint = f' (no {kind}s found on ROS_DOMAIN_ID, is anything running?)'
+        domain = os.environ.get('ROS_DOMAIN_ID') or '0'
+        hint = f' (no {kind}s found in ROS_DOMAIN_ID {domain}: is anything running?)'
     return CommandError(f"Unknown {kind} '{name}'{hint}")
 
 

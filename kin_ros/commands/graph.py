@@ -164,7 +164,9 @@ class CliNode:
         """
         name = self.expand_topic(topic)
         if not self.wait_for(lambda: name in self.topic_types(), wait):
-            raise unknown('topic', name, self.topic_types(include_hidden=False))
+            self.settle(limit=2.0)   # name the close topics of a fully discovered graph
+            if name not in self.topic_types():
+                raise unknown('topic', name, self.topic_types(include_hidden=False))
         return name, self.topic_types()[name]
 
     def require_node(self, node_name: str, wait: float = GRAPH_TIMEOUT,
@@ -172,7 +174,9 @@ class CliNode:
         """Return the absolute name of a node on the graph (waiting up to ``wait`` for it)."""
         full = absolute_node_name(node_name)
         if not self.wait_for(lambda: full in self.node_names(include_hidden), wait):
-            raise unknown('node', full, self.node_names())
+            self.settle(limit=2.0)
+            if full not in self.node_names(include_hidden):
+                raise unknown('node', full, self.node_names())
         return full
 
 

@@ -1,0 +1,195 @@
+"""``kin_ros topic`` against the simulators over loopback DDS.
+
+echo's YAML is parsed back and compared with the message that was published, pub drives a
+simulator, hz agrees with the publisher's own rate (its header stamps) within 5 %, bw with the
+serialized size; unknown topics and types are one-line errors with exit status 1.
+"""
+
+import re
+import signal
+import subprocess
+import time
+
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+import yaml
+
+from kin_ros.interfaces import message_from_yaml
+
+from conftest import wait_for
+from procs import executable
+
+HZ_LINE = re.compile(r'average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s '
+                     r'std dev: \d+\.\d{5}s window: (\d+)\n')
+
+
+def cli(*args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
+    """Run ``kin_ros ARGS`` to its end; stdout and stderr as text."""
+    return subprocess.run([executable('kin_ros'), *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def start_sim(spawn, namespace: str, *params: str):
+    """Start ``diff_drive_sim`` as ``/<namespace>/sim`` with ``-p`` settings ``params``."""
+    args = [executable('diff_drive_sim'), '--ros-args', '-r', f'__ns:=/{namespace}',
+            '-r', '__node:=sim']
+    for p in params:
+        args += ['-p', p]
+    return spawn(args, name=f'sim_{namespace}')
+
+
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def documents(text: str) -> list[str]:
+    """Split echo's output into the YAML documents before each ``---`` line."""
+    return [d for d in text.split('---\n') if d.strip()]
+
+
+def test_echo_yaml_is_the_published_message(spawn, probe):
+    start_sim(spawn, 'cmd_echo', 'publish_rate:=20.0')
+    odoms = probe.collect(Odometry, '/cmd_echo/odom')
+    joints_pub = probe.node.create_publisher(JointState, '/cmd_echo/test_joints', 10)
+    sent: list[JointState] = []
+
+    def send() -> None:
+        msg = JointState(name=['left', 'right'], position=[0.5 * len(sent), -1e-9],
+                         velocity=[3.25, 1e17], effort=[])
+        msg.header.frame_id = "it's base_link: 1"
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1000 + len(sent), 999_999_999
+        sent.append(msg)
+        joints_pub.publish(msg)
+    probe.node.create_timer(0.05, send)
+    assert wait_for(lambda: odoms, 30.0), 'no odometry from the simulator'
+
+    out = cli('topic', 'echo', '/cmd_echo/odom', '--once')
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.endswith('\n---\n') and len(documents(out.stdout)) == 1
+    echoed, _ = message_from_yaml(Odometry, documents(out.stdout)[0])
+    same = [m for m in list(odoms) if stamp_ns(m) == stamp_ns(echoed)]
+    assert same and echoed == same[0]
+    assert yaml.safe_load(out.stdout.split('---')[0])['child_frame_id'] == 'cmd_echo/base_link'
+
+    out = cli('topic', 'echo', 'cmd_echo/test_joints', '--once')   # relative name, from /
+    assert out.returncode == 0, out.stderr
+    echoed, _ = message_from_yaml(JointState, documents(out.stdout)[0])
+    assert echoed == sent[echoed.header.stamp.sec - 1000]
+
+    out = cli('topic', 'echo', '/cmd_echo/test_joints', '--once', '--field', 'name')
+    assert out.stdout == "['left', 'right']\n---\n"
+    out = cli('topic', 'echo', '/cmd_echo/test_joints', 'sensor_msgs/msg/JointState', '--once',
+              '--csv', '--qos-reliability', 'reliable')
+    assert out.returncode == 0, out.stderr
+    fields = out.stdout.strip().split(',')
+    assert fields[1:] == ['999999999', "it's base_link: 1", 'left', 'right',
+                          str(0.5 * (int(fields[0]) - 1000)), '-1e-09', '3.25', '1e+17', '']
+
+
+def test_echo_errors_are_one_line(spawn, probe):
+    start_sim(spawn, 'cmd_err', 'publish_rate:=10.0')
+    odoms = probe.collect(Odometry, '/cmd_err/odom')
+    assert wait_for(lambda: odoms, 30.0)
+    cases = [
+        (['topic', 'echo', '/cmd_err/odm', '--once'],
+         "kin_ros topic: Unknown topic '/cmd_err/odm' (did you mean /cmd_err/odom?)"),
+        (['topic', 'echo', '/cmd_err/odom', 'nope_msgs/msg/Odometry', '--once'],
+         "kin_ros topic: message type 'nope_msgs/msg/Odometry' is not installed: no Python "
+         "package 'nope_msgs'"),
+        (['topic', 'echo', '/cmd_err/odom', '--once', '--field', 'pose.pos'],
+         "kin_ros topic: field 'pose.pos': pose has no field 'pos' (fields: pose, covariance)"),
+        (['topic', 'hz', '/cmd_err/odometry'],
+         "kin_ros topic: Unknown topic '/cmd_err/odometry' (did you mean /cmd_err/odom?)"),
+    ]
+    for args, line in cases:
+        out = cli(*args)
+        assert out.returncode == 1, (args, out.stdout, out.stderr)
+        assert out.stderr.startswith(line) and out.stderr.count('\n') == 1, out.stderr
+    # Nothing publishes on the topic: --timeout ends echo with status 1 and says so.
+    out = cli('topic', 'echo', '/cmd_err/quiet', 'std_msgs/msg/String', '--timeout', '1')
+    assert out.returncode == 1
+    assert out.stderr == "kin_ros topic: no message on '/cmd_err/quiet' within 1 s\n"
+
+
+def test_pub_drives_the_simulator(spawn, probe):
+    start_sim(spawn, 'cmd_pub', 'publish_rate:=50.0')
+    odoms = probe.collect(Odometry, '/cmd_pub/odom')
+    assert wait_for(lambda: odoms, 30.0)
+    pub = spawn([executable('kin_ros'), 'topic', 'pub', '/cmd_pub/cmd_vel',
+                 'geometry_msgs/msg/Twist', '{linear: {x: 0.4}, angular: {z: 0.2}}', '-r', '20',
+                 '-p', '5'], name='pub')
+    assert wait_for(lambda: odoms[-1].pose.pose.position.x > 0.2, 60.0), spawn.output(pub)
+    twist = odoms[-1].twist.twist
+    assert (twist.linear.x, twist.angular.z) == (0.4, 0.2)
+    assert spawn.stop(pub, signal.SIGINT) == 2      # ros2cli's status after Ctrl-C
+    log = spawn.output(pub)
+    assert log.startswith('publisher: beginning loop\npublishing #5: geometry_msgs.msg.Twist('
+                          'linear=geometry_msgs.msg.Vector3(x=0.4, y=0.0, z=0.0)'), log
+    # The simulator's cmd_vel_timeout (0.5 s) stops the robot once the commands stop.
+    assert wait_for(lambda: odoms[-1].twist.twist.linear.x == 0.0, 30.0)
+
+    # -t 3 waits for the simulator's subscription, publishes three times and exits 0.
+    start = len(odoms)
+    out = cli('topic', 'pub', '/cmd_pub/cmd_vel', 'geometry_msgs/msg/Twist',
+              '{linear: {x: -0.3}}', '-t', '3', '-r', '10')
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count('publishing #') == 3
+    assert wait_for(lambda: any(m.twist.twist.linear.x == -0.3 for m in odoms[start:]), 10.0)
+
+    out = cli('topic', 'pub', '/cmd_pub/cmd_vel', 'geometry_msgs/msg/Twist',
+              '{linear: {x: 0.2, yy: 1}}', '--once')
+    assert out.returncode == 1
+    assert out.stderr == ("kin_ros topic: field 'linear.yy': geometry_msgs/msg/Vector3 has no "
+                          "such field (did you mean 'y'? fields: x, y, z)\n")
+
+
+def test_hz_bw_list_and_info(spawn, probe):
+    start_sim(spawn, 'cmd_hz', 'publish_rate:=50.0')
+    odoms = probe.collect(Odometry, '/cmd_hz/odom', depth=10000)
+    assert wait_for(lambda: odoms, 30.0)
+    hz = spawn([executable('kin_ros'), 'topic', 'hz', '/cmd_hz/odom', '--window', '150'],
+               name='hz')
+    bw = spawn([executable('kin_ros'), 'topic', 'bw', '/cmd_hz/odom'], name='bw')
+
+    # Note the publisher's latest message the moment a report with a full window appears.
+    seen = 0
+    report = None
+    deadline = time.monotonic() + 90.0
+    while report is None and time.monotonic() < deadline:
+        lines = HZ_LINE.findall(spawn.output(hz))
+        if len(lines) > seen:
+            seen = len(lines)
+            if int(lines[-1][1]) == 150:
+                report = (float(lines[-1][0]), len(odoms) - 1)
+        time.sleep(0.01)
+    assert report is not None, spawn.output(hz)
+    rate, last = report
+    stamps = [stamp_ns(m) for m in odoms]
+    publisher_rate = 150 / ((stamps[last] - stamps[last - 150]) * 1e-9)
+    assert abs(rate - publisher_rate) < 0.05 * publisher_rate, (rate, publisher_rate)
+    assert spawn.stop(hz, signal.SIGINT) == 2
+
+    size = len(serialize_message(odoms[-1]))
+    assert wait_for(lambda: 'Message size mean' in spawn.output(bw), 30.0), spawn.output(bw)
+    text = spawn.output(bw)
+    assert text.startswith('Subscribed to [/cmd_hz/odom]\n')
+    match = re.search(r'(\d+\.\d\d) KB/s from (\d+) messages\n\tMessage size mean: (\S+) KB '
+                      r'min: (\S+) KB max: (\S+) KB', text)
+    assert match, text
+    assert match.group(3) == match.group(4) == match.group(5) == f'{size / 1000:.2f}'
+    assert 0.5 * size * 50 < float(match.group(1)) * 1000 < 1.5 * size * 50
+
+    out = cli('topic', 'list', '-t')
+    assert '/cmd_hz/odom [nav_msgs/msg/Odometry]\n' in out.stdout, out.stdout
+    assert '/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]\n' in out.stdout
+    out = cli('topic', 'info', '/cmd_hz/odom')
+    lines = out.stdout.splitlines()
+    assert lines[:2] == ['Type: nav_msgs/msg/Odometry', 'Publisher count: 1'], out.stdout
+    assert re.fullmatch(r'Subscription count: [1-9]', lines[2])
+    out = cli('topic', 'info', '/cmd_hz/odom', '-v')
+    publisher = out.stdout.split('\n\n')[2]
+    assert publisher.startswith('Node name: sim\nNode namespace: /cmd_hz\n'
+                                'Topic type: nav_msgs/msg/Odometry\n'), out.stdout
+    assert 'Endpoint type: PUBLISHER\n' in publisher
+    assert '  Reliability: RELIABLE\n' in publisher
