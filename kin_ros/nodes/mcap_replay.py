@@ -10,6 +10,13 @@ Controls: the space key pauses and resumes (when stdin is a terminal); the servi
 (``std_srvs/srv/SetBool``: true pauses, false resumes); the parameter ``rate`` (float > 0, or 0 for
 as fast as possible) can be changed while playing. ``--clock [HZ]`` publishes ``/clock``
 (``rosgraph_msgs/msg/Clock``) from the recording's time.
+
+``--topics`` and ``--remap`` take recorded names exactly (as rosbag2 matches them), or the same
+name with a leading ``/`` added or left out; a name that matches nothing is an error (exit 2).
+``--wait-for-subscribers N`` waits only for the topics that will publish, at most
+``--wait-timeout`` seconds. A topic whose type is not installed cannot be published by rclpy
+(docs/mcap.md says why): it is skipped with a warning, and when nothing is playable the node
+exits 1 naming the packages to install.
 """
 
 from __future__ import annotations

@@ -330,3 +330,38 @@ def test_replay_of_a_rosbag2_bag_relative_names_remap_services_and_waiting(
     assert wait_for(lambda: len(chatter) == 1 and len(events) == 1, 20), out
     assert chatter[0].data == 'hello'
     assert events[0].info.sequence_number == 7 and events[0].request[0].data is True
+
+
+def test_an_old_rosbag2_bag_directory_reads(tmp_path):
+    # As rosbag2_py/test/resources/mcap/talker: metadata.yaml version 4, offered_qos_profiles
+    # as a YAML string with integer enums, no ros_distro, a topic without messages.
+    bag = tmp_path / 'talker'
+    bag.mkdir()
+    qos = ('- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n'
+           '    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n'
+           '  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n'
+           '  avoid_ros_namespace_conventions: false')
+    topics = [{'name': '/topic', 'type': 'std_msgs/msg/String', 'encoding': 'ros2msg',
+               'text': message_definition('std_msgs/msg/String').encode()},
+              {'name': '/parameter_events', 'type': 'rcl_interfaces/msg/ParameterEvent',
+               'encoding': 'ros2msg',
+               'text': message_definition('rcl_interfaces/msg/ParameterEvent').encode()}]
+    write_rosbag2_file(bag / 'talker.mcap', topics,
+                       [('/topic', S + k, _string(f'Hello World: {k}')) for k in range(10)])
+    meta = {'version': 4, 'storage_identifier': 'mcap', 'relative_file_paths': ['talker.mcap'],
+            'duration': {'nanoseconds': 9}, 'starting_time': {'nanoseconds_since_epoch': S},
+            'message_count': 10, 'compression_format': '', 'compression_mode': '',
+            'topics_with_message_count': [
+                {'message_count': n, 'topic_metadata': {
+                    'name': name, 'offered_qos_profiles': qos, 'serialization_format': 'cdr',
+                    'type': kind}}
+                for name, kind, n in (('/topic', 'std_msgs/msg/String', 10),
+                                      ('/parameter_events', 'rcl_interfaces/msg/ParameterEvent',
+                                       0))]}
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump({'rosbag2_bagfile_information': meta}))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error', BagWarning)
+        got = [m.data for _, m, _ in read_messages(bag, ['/topic'])]
+        info = summary(bag)
+    assert got == [f'Hello World: {k}' for k in range(10)]
+    assert info.topics['/parameter_events'].count == 0 and info.message_count == 10
