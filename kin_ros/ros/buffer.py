@@ -187,7 +187,14 @@ class Buffer(BufferInterface):
     def set_transform(self, transform: TransformStamped,
                       authority: str = 'default_authority') -> None:
         """Insert one dynamic ``TransformStamped``; a refused one is logged (tf2's rules)."""
-        self._insert(transform, authority, False)
+        try:
+            pose, parent, child, stamp_ns = pose_tuple_from_transform_stamped(transform)
+        except AttributeError:
+            self._insert(transform, authority, False)  # logs the bad input
+            return
+        if not self.core.set_transform_tuple(pose, parent, child, stamp_ns, False, authority):
+            if not self._rejected_logged:
+                self._log_rejected()
 
     def set_transform_static(self, transform: TransformStamped,
                              authority: str = 'default_authority') -> None:
@@ -300,8 +307,10 @@ class Buffer(BufferInterface):
         if timeout is not None and duration_to_ns(timeout) > 0:
             self._wait(lambda: self.core.can_transform(target_frame, source_frame, time_ns),
                        timeout)
-        return self.core.can_transform(target_frame, source_frame, time_ns,
-                                       return_reason=return_debug_tuple)
+        if return_debug_tuple:
+            return self.core.can_transform(target_frame, source_frame, time_ns,
+                                           return_reason=True)
+        return self.core.can_transform(target_frame, source_frame, time_ns)
 
     def can_transform_full(self, target_frame: str, target_time: Time | Any,
                            source_frame: str, source_time: Time | Any, fixed_frame: str,

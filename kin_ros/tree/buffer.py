@@ -254,7 +254,8 @@ class TransformBuffer:
             fresh = cache is None
             if fresh:
                 cache = StaticCache() if static else DynamicCache(self.cache_time_ns)
-            elif not static and (pruned := cache.prune()):
+            elif (not static and (st := cache.stamps)[0] < st[-1] - self.cache_time_ns
+                  and (pruned := cache.prune())):
                 self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
             if cache.static is not static:
                 kind, was = ('static', 'dynamic') if static else ('dynamic', 'static')
@@ -436,11 +437,62 @@ class TransformBuffer:
         With ``return_reason=True`` return ``(ok, reason)``, ``reason`` being the message the
         lookup would raise ('' when it succeeds).
         """
+        if not return_reason:
+            try:
+                return self._can(target, source, time_ns)
+            except TransformException:  # malformed arguments
+                return False
         try:
             self.lookup_transform(target, source, time_ns)
         except TransformException as exc:
-            return (False, str(exc)) if return_reason else False
-        return (True, '') if return_reason else True
+            return False, str(exc)
+        return True, ''
+
+    def _can(self, target: str, source: str, time_ns: int) -> bool:
+        """Walk the path as a lookup does, checking data, without interpolating or composing."""
+        target = _frame_arg(target, 'canTransform', 'target_frame')
+        source = _frame_arg(source, 'canTransform', 'source_frame')
+        if time_ns.__class__ is not int or time_ns < 0:
+            time_ns = _time_arg(time_ns, 'can_transform')
+        if target == source:
+            return True
+        with self._lock:
+            caches = self._caches
+            refs = self._parent_refs
+            if (target not in caches and target not in refs) or (
+                    source not in caches and source not in refs):
+                return False
+            try:
+                t = time_ns or self._latest_common_time(target, source)
+            except TransformException:
+                return False
+            # Every frame in ``seen`` is reached from the source with data on each link.
+            seen = {source}
+            frame = source
+            while frame != target:
+                c = caches.get(frame)
+                if c is None:
+                    break
+                parent = c.parent_at(t)
+                if parent is None:
+                    break  # no data here: there may still be a path from the target side
+                if parent in seen:
+                    return False  # a loop (the lookup raises LookupException)
+                seen.add(parent)
+                frame = parent
+            else:
+                return True
+            frame = target
+            depth = 0
+            while frame not in seen:
+                c = caches.get(frame)
+                if c is None:
+                    return False
+                frame = c.parent_at(t)
+                depth += 1
+                if frame is None or depth > MAX_GRAPH_DEPTH:
+                    return False
+            return True
 
     def can_transform_full(self, target: str, target_time_ns: int, source: str,
                            source_time_ns: int, fixed: str, *,

@@ -142,6 +142,18 @@ class DynamicCache:
         s0 = stamps[i - 1]
         return parent, interpolate(a, b, (t - s0) / (s1 - s0))
 
+    def parent_at(self, t: int) -> str | None:
+        """Return the parent :meth:`at` would name at time ``t``, None where it has no data."""
+        stamps = self.stamps
+        i = bisect_left(stamps, t)
+        if i == len(stamps):
+            return None
+        if stamps[i] == t:
+            return self.entries[i][0]
+        if i == 0:
+            return None
+        return self.entries[i - 1][0]
+
     def miss_reason(self, t: int) -> str:
         """Explain, in tf2's words, why :meth:`at` returned None for time ``t``."""
         return self.miss(t)[1]
@@ -218,6 +230,10 @@ class StaticCache:
     def at(self, t: int) -> Entry | None:
         """Return ``(parent, T_parent_child)``, whatever the time."""
         return self._entry
+
+    def parent_at(self, t: int) -> str | None:
+        """Return the parent, whatever the time."""
+        return self._entry[0]
 
     def miss_reason(self, t: int) -> str:
         """Never used: a static cache always answers."""
