@@ -322,7 +322,7 @@ def main() -> int:
     if tf2:
         diff = max(abs(a - b) for a, b in zip(kin['sample'], tf2['sample']))
         print(f'\nSame lookup, same answer: max component difference {diff:.1e} '
-              '(translation and quaternion, tf2\'s sign).')
+              "(translation and quaternion, tf2's sign).")
 
     rows, kinds = listener_rows(peer)
     names = {'kin': 'kin_ros', 'tf2': 'tf2_ros', 'floor': 'floor'}
