@@ -26,6 +26,7 @@ The mcap package's Writer has one switch for chunk and summary CRCs: these files
 from __future__ import annotations
 
 from pathlib import Path
+import re
 import struct
 import subprocess
 import warnings
@@ -127,6 +128,8 @@ def service_bag(tmp_path):
                                                         'bool success\nstring message\n')},
         {'name': 'chatter', 'type': 'std_msgs/msg/String', 'encoding': 'ros2msg',
          'text': message_definition('std_msgs/msg/String').encode()},
+        {'name': '/silent', 'type': 'std_msgs/msg/String', 'encoding': 'ros2msg',
+         'text': message_definition('std_msgs/msg/String').encode()},   # no message
     ]
     messages = [('/add_two_ints/_service_event', S + 1, add_two_ints_event(0, 1, 2, 3, None)),
                 ('/add_two_ints/_service_event', S + 2, add_two_ints_event(2, 1, 2, 3, 5)),
@@ -317,15 +320,18 @@ def test_replay_of_a_rosbag2_bag_relative_names_remap_services_and_waiting(
     # SetBool_Event (installed), an AddTwoInts_Event (not installed) and an empty channel.
     chatter = probe.collect(String, '/zzz')
     events = probe.collect(SetBool.Event, '/set_bool/_service_event')
-    play = spawn([executable('mcap_replay'), service_bag, '--topics', 'chatter',
+    play = spawn([executable('mcap_replay'), service_bag, '--topics', 'chatter', 'silent',
                   '/set_bool/_service_event', '/add_two_ints2/_service_event',
                   '--remap', 'chatter:=/zzz', '--wait-for-subscribers', '1',
                   '--wait-timeout', '60', '--no-progress'])
     assert play.wait(timeout=120) == 0, spawn.output(play)
     out = spawn.output(play)
-    # It waits for the two topics that publish, not for the channel without messages.
-    assert ('for 1 subscriber(s) on each of: /set_bool/_service_event, chatter' in out
-            or 'for 1 subscriber(s) on each of: chatter, /set_bool/_service_event' in out), out
+    # It waits for the two topics that publish, not for /silent (no message) nor for the
+    # uninstalled event type (no publisher; a warning names it).
+    waited = re.search(r'for 1 subscriber\(s\) on each of: (.*)', out)
+    assert waited and set(waited.group(1).strip().split(', ')) == {
+        'chatter', '/set_bool/_service_event'}, out
+    assert 'not playing /add_two_ints2/_service_event' in out, out
     assert 'gave up waiting' not in out and 'published 2 messages' in out, out
     assert wait_for(lambda: len(chatter) == 1 and len(events) == 1, 20), out
     assert chatter[0].data == 'hello'
@@ -365,3 +371,13 @@ def test_an_old_rosbag2_bag_directory_reads(tmp_path):
         info = summary(bag)
     assert got == [f'Hello World: {k}' for k in range(10)]
     assert info.topics['/parameter_events'].count == 0 and info.message_count == 10
+
+
+def test_waiting_for_subscribers_gives_up_after_its_timeout_and_plays(spawn, service_bag):
+    play = spawn([executable('mcap_replay'), service_bag, '--topics', 'chatter',
+                  '--wait-for-subscribers', '1', '--wait-timeout', '1', '--no-progress'])
+    assert play.wait(timeout=120) == 0, spawn.output(play)
+    out = spawn.output(play)
+    assert 'waiting up to 1 s for 1 subscriber(s) on each of: chatter' in out, out
+    assert 'gave up waiting after 1 s: fewer than 1 subscriber(s) on chatter' in out, out
+    assert 'published 1 messages' in out, out

@@ -182,6 +182,10 @@ def test_recorder_ended_by_sigint_sigterm_and_sigkill_while_a_simulator_runs(
     kill = tmp_path / 'kill'
     with pytest.warns(BagWarning, match='truncated'):
         kept = list(read_messages(kill, ['/odom']))
+    # The rosbag2 metadata record written when the file was opened survived the SIGKILL.
+    killed_meta = summary(kill).metadata
+    assert killed_meta is not None and killed_meta['ros_distro'] == 'jazzy', killed_meta
+    assert killed_meta['relative_file_paths'] == ['kill_0.mcap']
     last_log = kept[-1][2]
     lost_s = (killed_at - last_log) * 1e-9
     assert lost_s < 1.0, lost_s
