@@ -75,8 +75,10 @@ class Probe:
         takes them; ``latched`` reads ``/tf_static`` (transient local) as a late joiner does.
         """
         from tf2_msgs.msg import TFMessage
+        # Keep-last 1000 like collect(): tf2's 100 (2 s at 50 Hz) overflows when this process
+        # lags on a loaded machine, and a transform a test waits for is dropped unseen.
         qos = QoSProfile(
-            depth=100, reliability=ReliabilityPolicy.RELIABLE,
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                         else DurabilityPolicy.VOLATILE))
         received: list = []

@@ -220,14 +220,18 @@ def test_namespace_stamped_accel_limit_noise_and_clock(spawn, probe):
     joints = probe.collect(JointState, '/robot7/joint_states')
     clocks = []
     arrivals = []
+    clock_ns = set()
 
     def on_clock(msg, info):
         # The DDS source timestamp (wall time at publication), not the arrival time here:
         # delivery delays on a loaded machine must not distort the speed factor.
         clocks.append(msg)
         arrivals.append(info['source_timestamp'] * 1e-9)
+        clock_ns.add(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
 
-    probe.node.create_subscription(Clock, '/clock', on_clock, 100)
+    # Keep-last 1000 like the other probes: 100 (2 s at 50 Hz) overflows when this process
+    # lags on a loaded machine, and the /clock message looked for below is lost.
+    probe.node.create_subscription(Clock, '/clock', on_clock, 1000)
     sim = spawn([executable('diff_drive_sim'), '--ros-args', '-r', '__ns:=/robot7',
                  '-p', 'use_stamped_vel:=true', '-p', 'linear.x.max_acceleration:=0.5',
                  '-p', 'odom_noise.slip_stddev:=0.05', '-p', 'odom_noise.seed:=3',
@@ -267,15 +271,15 @@ def test_namespace_stamped_accel_limit_noise_and_clock(spawn, probe):
     assert wait_for(lambda: len(truth) > 40, timeout=20)
     last = odoms[-1]
     o = pose_of(last)
-    assert wait_for(lambda: any(t.header.stamp == last.header.stamp for t in list(truth)),
-                    timeout=20), stamp(last)
-    g = [t for t in list(truth) if t.header.stamp == last.header.stamp]
+    key = stamp(last)
+    assert wait_for(lambda: any(stamp(t) == key for t in reversed(list(truth))),
+                    timeout=30), key
+    g = [t for t in list(truth) if stamp(t) == key]
     assert g and all(math.isfinite(c) for c in pose_of(g[0]))
     assert math.hypot(o[0] - pose_of(g[0])[0], o[1] - pose_of(g[0])[1]) > 1e-6
     # /clock: the simulator owns time, stamps odometry with it, and runs 4x faster. The /clock
     # message of that stamp is published after the odometry too.
-    assert wait_for(lambda: any(c.clock == last.header.stamp for c in list(clocks)),
-                    timeout=20), stamp(last)
+    assert wait_for(lambda: key in clock_ns, timeout=30), (key, max(clock_ns))
     assert wait_for(lambda: arrivals[-1] - arrivals[5] > 1.5, timeout=20)
     n = min(len(clocks), len(arrivals))
     c0, c1 = clocks[5], clocks[n - 1]
