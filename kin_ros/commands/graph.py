@@ -32,7 +32,8 @@ from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from kin_ros.commands.common import CommandError, absolute_node_name, unknown
 
-__all__ = ['CliNode', 'qos_from_args', 'adapt_qos', 'DEFAULT_SPIN_TIME', 'GRAPH_TIMEOUT']
+__all__ = ['CliNode', 'Drain', 'received_ns', 'qos_from_args', 'adapt_qos', 'DEFAULT_SPIN_TIME',
+           'GRAPH_TIMEOUT']
 
 #: ros2cli's ``--spin-time`` default (seconds of discovery before a list is printed).
 DEFAULT_SPIN_TIME = 0.5
@@ -178,6 +179,46 @@ class CliNode:
             if full not in self.node_names(include_hidden):
                 raise unknown('node', full, self.node_names())
         return full
+
+
+class Drain:
+    """A subscription callback that also handles every message queued behind the first.
+
+    rclpy's executor costs far more per message than taking one (about 5 ms against 0.4 ms on
+    a loaded machine here), so a command that waits for the executor once per message falls
+    behind at 1 kHz. ``Drain(fn)`` runs ``fn(msg, info)`` for the message the executor took,
+    then takes the ones already queued itself, in order (at most ``limit`` per wake-up).
+    ``info`` is rclpy's message info (``source_timestamp``, ``received_timestamp``, ...).
+    """
+
+    def __init__(self, fn: Callable[[Any, Any], None], limit: int = 1000):
+        self.fn = fn
+        self.limit = limit
+        self.subscription: Any = None
+
+    def __call__(self, msg: Any, info: Any) -> None:
+        self.fn(msg, info)
+        sub = self.subscription
+        if sub is None:
+            return
+        for _ in range(self.limit):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self.fn(taken[0], taken[1])
+
+    def subscribe(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile,
+                  **kwargs: Any) -> Any:
+        """Create the subscription on ``node`` with this callback; return it."""
+        self.subscription = node.create_subscription(msg_type, topic, self, qos, **kwargs)
+        return self.subscription
+
+
+def received_ns(info: Any, fallback: Callable[[], int]) -> int:
+    """Return the middleware's receive time of a message (ns), or ``fallback()`` without one."""
+    stamp = info.get('received_timestamp', 0) if isinstance(info, dict) else 0
+    return int(stamp) if stamp else fallback()
 
 
 # --- QoS ---------------------------------------------------------------------------------------

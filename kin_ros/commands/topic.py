@@ -151,7 +151,7 @@ class _Echo:
         self.count = 0
         self.error: Exception | None = None
 
-    def __call__(self, msg: Any, info: Any = None) -> None:
+    def __call__(self, msg: Any, info: Any) -> None:
         if self.error is not None or (self.ns.once and self.count):
             return
         try:
@@ -197,17 +197,17 @@ def _lost(status: Any) -> None:
 def _cmd_echo(ns: argparse.Namespace) -> int:
     from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 
-    from kin_ros.commands.graph import CliNode, adapt_qos
+    from kin_ros.commands.graph import CliNode, Drain, adapt_qos
     echo = _Echo(ns)
     with CliNode(ns) as cli:
         name, cls = _message_class_for(cli, ns, ns.topic_name, ns.message_type)
         qos = adapt_qos(cli, name, ns)
         events = None if ns.no_lost_messages else SubscriptionEventCallbacks(message_lost=_lost)
+        drain = Drain(echo)
         try:
-            cli.node.create_subscription(cls, name, echo, qos, event_callbacks=events,
-                                         raw=ns.raw)
+            drain.subscribe(cli.node, cls, name, qos, event_callbacks=events, raw=ns.raw)
         except UnsupportedEventTypeError:
-            cli.node.create_subscription(cls, name, echo, qos, raw=ns.raw)
+            drain.subscribe(cli.node, cls, name, qos, raw=ns.raw)
         done = (lambda: echo.count > 0 or echo.error is not None) if ns.once \
             else (lambda: echo.error is not None)
         cli.spin_until(done, ns.timeout)
@@ -229,23 +229,23 @@ def _receive_clock(cli: Any, wall: bool):
 def _cmd_hz(ns: argparse.Namespace) -> int:
     from rclpy.qos import qos_profile_sensor_data
 
-    from kin_ros.commands.graph import CliNode
+    from kin_ros.commands.graph import CliNode, Drain, received_ns
     from kin_ros.interfaces import get_message_class
     window = HzWindow(ns.window_size)
     with CliNode(ns) as cli:
         name, types = cli.require_topic(ns.topic_name)
         cls = get_message_class(types[0])
         now = _receive_clock(cli, ns.use_wtime)
-        if ns.filter_expr:
-            code = compile(ns.filter_expr, '--filter', 'eval')
+        # ROS time unless --wall-time; the same clock as the middleware's receive stamps
+        # unless the node uses sim time, and those stay exact when a backlog is drained.
+        stamp = (lambda info: now()) if ns.use_wtime else (lambda info: received_ns(info, now))
+        code = compile(ns.filter_expr, '--filter', 'eval') if ns.filter_expr else None
 
-            def on_msg(msg: Any) -> None:
-                if eval(code, {}, {'m': msg}):  # noqa: S307 - ros2cli's --filter
-                    window.add(now())
-            cli.node.create_subscription(cls, name, on_msg, qos_profile_sensor_data)
-        else:
-            cli.node.create_subscription(cls, name, lambda _: window.add(now()),
-                                         qos_profile_sensor_data, raw=True)
+        def on_msg(msg: Any, info: Any) -> None:
+            if code is None or eval(code, {}, {'m': msg}):  # noqa: S307 - ros2cli's --filter
+                window.add(stamp(info))
+        Drain(on_msg).subscribe(cli.node, cls, name, qos_profile_sensor_data,
+                                raw=code is None)
         while cli.context.ok():
             cli.spin_once(0.1)
             text = window.report()
@@ -257,15 +257,15 @@ def _cmd_hz(ns: argparse.Namespace) -> int:
 def _cmd_bw(ns: argparse.Namespace) -> int:
     from rclpy.qos import qos_profile_sensor_data
 
-    from kin_ros.commands.graph import CliNode
+    from kin_ros.commands.graph import CliNode, Drain, received_ns
     from kin_ros.interfaces import get_message_class
     window = BwWindow(ns.window)
     with CliNode(ns) as cli:
         name, types = cli.require_topic(ns.topic)
         cls = get_message_class(types[0])
         now = _receive_clock(cli, False)
-        cli.node.create_subscription(cls, name, lambda data: window.add(now(), len(data)),
-                                     qos_profile_sensor_data, raw=True)
+        Drain(lambda data, info: window.add(received_ns(info, now), len(data))).subscribe(
+            cli.node, cls, name, qos_profile_sensor_data, raw=True)
         _out(f'Subscribed to [{name}]\n')
         next_print = time.monotonic() + 1.0
         while cli.context.ok():

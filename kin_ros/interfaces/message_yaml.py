@@ -104,9 +104,17 @@ def type_name_of(msg_or_cls: Any) -> str:
     return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
 
 
+_FIELDS: dict[type, list[tuple[str, Any]]] = {}
+
+
 def message_fields(msg_or_cls: Any) -> list[tuple[str, Any]]:
     """Return ``(field name, rosidl type)`` in ``.msg`` order."""
-    return list(zip(msg_or_cls.get_fields_and_field_types().keys(), msg_or_cls.SLOT_TYPES))
+    cls = msg_or_cls if isinstance(msg_or_cls, type) else type(msg_or_cls)
+    fields = _FIELDS.get(cls)
+    if fields is None:
+        fields = _FIELDS[cls] = list(zip(cls.get_fields_and_field_types().keys(),
+                                         cls.SLOT_TYPES))
+    return fields
 
 
 def _class_of(t: idl.NamespacedType) -> type:
@@ -206,6 +214,8 @@ _STRING_CACHE: dict[str, str] = {}
 
 
 def _scalar(v: Any) -> str:
+    if type(v) is float and v == 0.0:
+        return '-0.0' if math.copysign(1.0, v) < 0 else '0.0'
     if v is True:
         return 'true'
     if v is False:
@@ -283,9 +293,96 @@ def dump_ordered(data: OrderedDict, flow_style: bool = False) -> str:
     return ''.join(out)
 
 
+# The direct emitter: message -> YAML text in one pass, on a per-class plan of the fields.
+_MSG, _TEXT, _SCALAR, _SEQ_MSG, _SEQ = range(5)
+_PLANS: dict[type, list[tuple[str, int]]] = {}
+
+
+def _plan(cls: type) -> list[tuple[str, int]]:
+    plan = _PLANS.get(cls)
+    if plan is None:
+        plan = []
+        for name, t in message_fields(cls):
+            if isinstance(t, idl.AbstractNestedType):
+                kind = _SEQ_MSG if isinstance(t.value_type, idl.NamespacedType) else _SEQ
+            elif isinstance(t, idl.NamespacedType):
+                kind = _MSG
+            elif isinstance(t, (idl.AbstractString, idl.AbstractWString)) or (
+                    isinstance(t, idl.BasicType) and t.typename in ('octet', 'char', 'wchar')):
+                kind = _TEXT
+            else:
+                kind = _SCALAR
+            plan.append((name, kind))
+        _PLANS[cls] = plan
+    return plan
+
+
+def _text_value(v: Any, limit: int | None) -> str:
+    if isinstance(v, bytes):
+        text = ''.join(chr(c) for c in v[:limit])
+        return text + '...' if limit is not None and len(v) > limit else text
+    if limit is not None and len(v) > limit:
+        return v[:limit] + '...'
+    return v
+
+
+def _emit_message(msg: Any, indent: int, out: list[str], limit: int | None,
+                  first_lead: str | None = None) -> None:
+    pad = ' ' * indent
+    lead = pad if first_lead is None else first_lead
+    for name, kind in _plan(type(msg)):
+        v = getattr(msg, name)
+        if kind == _SCALAR:
+            out.append(f'{lead}{name}: {_scalar(v)}\n')
+        elif kind == _TEXT:
+            out.append(f'{lead}{name}: {_scalar(_text_value(v, limit))}\n')
+        elif kind == _MSG:
+            if _plan(type(v)):
+                out.append(f'{lead}{name}:\n')
+                _emit_message(v, indent + 2, out, limit)
+            else:
+                out.append(f'{lead}{name}: {{}}\n')
+        elif len(v) == 0:
+            out.append(f'{lead}{name}: []\n')
+        else:
+            out.append(f'{lead}{name}:\n')
+            cut = limit is not None and len(v) > limit
+            items = v[:limit] if cut else v
+            if kind == _SEQ_MSG:
+                for item in items:
+                    if _plan(type(item)):
+                        _emit_message(item, indent + 2, out, limit, first_lead=pad + '- ')
+                    else:
+                        out.append(f'{pad}- {{}}\n')
+            else:
+                if isinstance(items, (np.ndarray, array.array)):
+                    items = items.tolist()
+                for item in items:
+                    if isinstance(item, (bytes, str)):
+                        item = _text_value(item, limit)
+                    elif isinstance(item, (np.number, np.bool_)):
+                        item = item.item()
+                    out.append(f'{pad}- {_scalar(item)}\n')
+            if cut:
+                out.append(f"{pad}- '...'\n")
+        lead = pad
+
+
 def message_to_yaml(msg: Any, *, truncate_length: int | None = None, no_arr: bool = False,
                     no_str: bool = False, flow_style: bool = False) -> str:
-    """Return ``msg`` as the YAML ``ros2 topic echo`` prints (without the ``---`` line)."""
+    """Return ``msg`` as the YAML ``ros2 topic echo`` prints (without the ``---`` line).
+
+    Block style goes through a one-pass emitter (a test holds it equal to PyYAML's dump of
+    ``message_to_ordereddict``, which is what ros2cli prints); the other styles and options
+    through PyYAML.
+    """
+    if not (flow_style or no_arr or no_str) and _plan(type(msg)):
+        out: list[str] = []
+        try:
+            _emit_message(msg, 0, out, truncate_length)
+            return ''.join(out)
+        except _Fallback:
+            pass
     return dump_ordered(message_to_ordereddict(msg, truncate_length=truncate_length,
                                                no_arr=no_arr, no_str=no_str), flow_style)
 

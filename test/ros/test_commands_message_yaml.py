@@ -138,6 +138,9 @@ def test_every_installed_type_round_trips_and_matches_pyyaml(type_name):
     msg = _random_message(cls, random.Random(type_name))
     data = message_to_ordereddict(msg)
     assert message_to_yaml(msg) == reference_yaml(data)
+    for limit in (0, 1, 3):     # truncated strings and arrays, as echo --truncate-length
+        assert message_to_yaml(msg, truncate_length=limit) == reference_yaml(
+            message_to_ordereddict(msg, truncate_length=limit))
     assert message_from_yaml(cls, message_to_yaml(msg))[0] == msg
 
 
