@@ -36,7 +36,7 @@ REPEAT = 5
 NUMBER = 5000
 
 BATCHES = [1, 10, 100]                                   # transforms per TFMessage
-TARGETS = [2000, 4000, 8000, 16000, 32000, 64000]        # transforms/s, all publishers
+TARGETS = [1000, 2000, 4000, 8000, 16000, 32000]         # transforms/s, all publishers
 PUBLISHERS = 2
 FRAMES = 100
 STEP_S = 2.0
@@ -219,7 +219,9 @@ def peer_python() -> tuple[str, dict] | None:
         candidates.append((system, {}))
     for exe, extra in candidates:
         env = dict(os.environ, **extra)
-        env.pop('PYTHONPATH', None)
+        # The wheels' start-up re-execs with its own library path once; the peer needs its.
+        for var in ('PYTHONPATH', 'LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
+            env.pop(var, None)
         try:
             ok = subprocess.run([exe, '-c', 'import tf2_ros, tf2_msgs.msg'], env=env,
                                 capture_output=True, timeout=60).returncode == 0
@@ -251,6 +253,18 @@ def _run_json(exe: str, env: dict, args: list[str]) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _settled(subs: dict) -> dict:
+    """Report the counts once none has grown for 0.5 s (the queues drained), at most 15 s."""
+    deadline = time.monotonic() + 15.0
+    last = None
+    while True:
+        got = {k: json.loads(_ask(p, 'report'))['count'] for k, p in subs.items()}
+        if got == last or time.monotonic() > deadline:
+            return got
+        last = got
+        time.sleep(0.5)
+
+
 def listener_rows(peer: tuple[str, dict] | None) -> tuple[list, list[str]]:
     """Run the throughput steps; return rows ``(batch, target, sent, {kind: received})``."""
     own = dict(os.environ)
@@ -275,8 +289,7 @@ def listener_rows(peer: tuple[str, dict] | None) -> tuple[list, list[str]]:
                     proc.stdin.write(f'{batch} {target / batch / PUBLISHERS} {STEP_S}\n')
                     proc.stdin.flush()
                 sent = sum(json.loads(_ask(proc))['sent'] for proc in pubs)
-                time.sleep(1.0)  # let the queues drain
-                got = {k: json.loads(_ask(p, 'report'))['count'] for k, p in subs.items()}
+                got = _settled(subs)
                 rows.append((batch, target, sent, got))
     finally:
         for proc in list(subs.values()) + pubs:

@@ -18,6 +18,8 @@ from kin_ros.ros import Buffer, StaticTransformBroadcaster, TransformListener
 from kin_ros.ros.conversions import ns_to_time_msg, to_transform_stamped
 from kin_ros.ros.frames_drawing import frame_poses_in, plot_frames
 
+from conftest import wait_for
+
 ROT = Rotation.from_euler('xyz', [0.3, -0.2, 1.1])
 T_MAP_ODOM = Transform(Quaternion.from_xyzw(*ROT.as_quat()), [1.0, -2.0, 0.5])
 
@@ -183,3 +185,98 @@ def test_frame_drawing_places_every_frame():
     xs, ys, zs = (np.asarray(v) for v in x_line.get_data_3d())
     direction = np.array([xs[1] - xs[0], ys[1] - ys[0], zs[1] - zs[0]])
     assert np.allclose(direction / np.linalg.norm(direction), ROT.as_matrix()[:, 0])
+
+
+def _ts(parent, child, stamp_ns, x=0.0):
+    return to_transform_stamped(Transform(None, [x, 0.0, 0.0]), parent, child, stamp_ns)
+
+
+def test_tf2_ros_module_names_hold_the_same_classes():
+    from kin_ros.ros import buffer, buffer_interface, static_transform_broadcaster
+    from kin_ros.ros import transform_broadcaster, transform_listener
+    assert buffer.Buffer is kr.Buffer and issubclass(kr.Buffer, buffer_interface.BufferInterface)
+    assert transform_listener.TransformListener is kr.TransformListener
+    assert transform_broadcaster.TransformBroadcaster is kr.TransformBroadcaster
+    assert static_transform_broadcaster.StaticTransformBroadcaster is \
+        kr.StaticTransformBroadcaster
+    assert buffer_interface.TypeException is kr.TypeException
+    for name in ('ForwardExtrapolationException', 'BackwardExtrapolationException',
+                 'NoDataForExtrapolationException'):
+        assert issubclass(getattr(kr, name), kr.ExtrapolationException)
+    # The abstract interface refuses, as tf2_ros's does.
+    with pytest.raises(kr.NotImplementedException) as err:
+        buffer_interface.BufferInterface().lookup_transform('a', 'b', Time())
+    assert err.value.errstr == 'CanTransform or LookupTransform not implemented'
+    with pytest.raises(kr.TypeException, match='not loaded or supported') as err:
+        _buffer().transform(_ts('odom', 'x', 0), 'map')
+    assert isinstance(err.value, TypeError) and 'TransformStamped' in err.value.errstr
+
+
+def test_buffer_core_methods_never_wait_and_say_why():
+    buffer = _buffer()
+    assert buffer.set_transform(_ts('odom', 'wheel', 2 * 10**9), 'test') is None
+    assert buffer.set_transform_static(_ts('map', 'dock', 0, 3.0), 'test') is None
+    ok, why = buffer.can_transform_core('map', 'base_link', Time(seconds=2))
+    assert (ok, why) == (True, '')
+    ok, why = buffer.can_transform_core('map', 'base_link', Time(seconds=9))
+    assert ok is False and 'extrapolation into the future' in why
+    ok, why = buffer.can_transform_full_core('base_link', Time(seconds=1), 'base_link',
+                                             Time(seconds=3), 'odom')
+    assert ok is True and why == ''
+    got = buffer.lookup_transform_full_core('base_link', Time(seconds=1), 'base_link',
+                                            Time(seconds=3), 'odom')
+    assert got.transform.translation.x == pytest.approx(2.0, abs=1e-12)
+    # base_link's newest stamp is 3 s, wheel's 2 s: the path's latest common time is 2 s.
+    t = buffer.get_latest_common_time('base_link', 'wheel')
+    assert t == Time(seconds=2) and t.clock_type == rclpy.clock.ClockType.SYSTEM_TIME
+    assert buffer.get_latest_common_time('map', 'dock') == Time()
+    with pytest.raises(kr.LookupException):
+        buffer.get_latest_common_time('map', 'nowhere')
+    # tf2's YAML: the static frame with rate 10000.000 and stamps 0, the dynamic one as is.
+    yaml_text = buffer.all_frames_as_yaml()
+    assert ("dock: \n  parent: 'map'\n  broadcaster: 'test'\n  rate: 10000.000\n"
+            '  most_recent_transform: 0.000000\n  oldest_transform: 0.000000\n'
+            '  buffer_length: 0.000\n') in yaml_text
+    assert "base_link: \n  parent: 'odom'\n  broadcaster: 'test'\n  rate: 1.500\n" in yaml_text
+    buffer.clear()
+    assert not buffer.can_transform('odom', 'base_link', Time())
+    assert buffer.lookup_transform('map', 'dock', Time()).transform.translation.x == 3.0
+
+
+def test_async_lookups_are_coroutines_as_in_tf2_ros():
+    buffer = Buffer()
+    msg = _ts('foo', 'bar', 5 * 10**9, 4.0)
+    stamp = Time(seconds=5)
+    # Not yet available: the coroutine waits; the insert completes it in the inserting thread.
+    coro = buffer.lookup_transform_async('foo', 'bar', stamp)
+    coro.send(None)
+    full = buffer.lookup_transform_full_async('foo', stamp, 'bar', stamp, 'foo')
+    full.send(None)
+    assert len(buffer.core._async) == 2
+    buffer.set_transform(msg, 'test')
+    with pytest.raises(StopIteration) as done:
+        coro.send(None)
+    assert done.value.value == msg
+    with pytest.raises(StopIteration) as done:
+        full.send(None)
+    assert done.value.value == msg
+    assert buffer.core._async == []
+    # Already available: the first send finishes.
+    with pytest.raises(StopIteration) as done:
+        buffer.lookup_transform_async('foo', 'bar', stamp).send(None)
+    assert done.value.value == msg
+    # Malformed arguments fail the future at once instead of waiting for ever.
+    fut = buffer.wait_for_transform_async('', 'bar', stamp)
+    assert isinstance(fut.exception(), kr.InvalidArgumentException)
+
+
+def test_tf2_frames_service_answers_the_yaml(probe):
+    from tf2_msgs.srv import FrameGraph
+    buffer = Buffer(node=probe.node)
+    buffer.set_transform_static(_ts('map', 'odom', 0), 'test')
+    client = probe.node.create_client(FrameGraph, 'tf2_frames')
+    assert client.wait_for_service(timeout_sec=30)
+    fut = client.call_async(FrameGraph.Request())
+    assert wait_for(fut.done, 30)
+    assert fut.result().frame_yaml == buffer.all_frames_as_yaml()
+    assert fut.result().frame_yaml.startswith("odom: \n  parent: 'map'")

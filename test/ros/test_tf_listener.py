@@ -237,3 +237,41 @@ def test_future_times_out_without_an_executor():
     buffer.set_transform_static(to_transform_stamped(Transform(None, [1.0, 0, 0]), 'a', 'b', 0),
                                 'test')
     assert fut.done() and fut.result().transform.translation.x == 1.0
+
+
+def test_future_done_in_the_spin_thread_wakes_the_nodes_executor(isolated, probe):
+    """The listener's own thread completes the future; the node's idle executor resumes."""
+    node = isolated.node
+    buffer = Buffer(node=node)
+    listener = TransformListener(buffer, node, spin_thread=True)
+    outcome = {}
+
+    async def waiter():
+        timer.cancel()
+        outcome['started'] = True
+        msg = await buffer.lookup_transform_async('map', 'woken', Time())
+        outcome['x'] = msg.transform.translation.x
+    timer = node.create_timer(0.01, waiter)
+    isolated.thread.start()
+    assert wait_for(lambda: outcome.get('started'), 30)
+    StaticTransformBroadcaster(probe.node).send_transform(
+        to_transform_stamped(Transform(None, [3.5, 0.0, 0.0]), 'map', 'woken', 0))
+    assert wait_for(lambda: 'x' in outcome, 30), outcome
+    assert outcome['x'] == 3.5
+    listener.unregister()
+
+
+def test_reassigned_buffer_is_fed_and_the_old_one_released(probe):
+    """tf2_ros's tests swap ``listener.buffer``; the feeder of blocking waits moves with it."""
+    first, second = Buffer(), Buffer()
+    listener = TransformListener(first, probe.node)
+    assert first.core._feeders == [listener._feed]
+    listener.buffer = second
+    assert first.core._feeders == [] and second.core._feeders == [listener._feed]
+    StaticTransformBroadcaster(probe.node).send_transform(
+        to_transform_stamped(Transform(None, [0.0, 1.0, 0.0]), 'map', 'moved', 0))
+    assert second.lookup_transform('map', 'moved', Time(),
+                                   timeout=Duration(seconds=30)).transform.translation.y == 1.0
+    assert not first.can_transform('map', 'moved', Time())
+    listener.unregister()
+    assert second.core._feeders == []
