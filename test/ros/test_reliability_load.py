@@ -24,6 +24,7 @@ from reliability_log import SCALE, record
 # at `rate` messages per second in total, for `duration` seconds; prints what it sent.
 LOAD = r"""
 import sys, time, rclpy
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 duration, rate, topics = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
@@ -33,10 +34,17 @@ qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 pubs = [node.create_publisher(String, f'/load/t{i}', qos) for i in range(topics)]
 while any(p.get_subscription_count() < 1 for p in pubs):
     time.sleep(0.01)
-time.sleep(float(sys.argv[4]))   # let the recorder finish matching (discovery, not timing)
-print('publishing', flush=True)
-sent = [0] * topics
+# The recorder's side of each match: message 0 of every topic, acknowledged by the recorder's
+# reader (a reader acknowledges only a writer it has matched), before the paced run starts.
+sent = [1] * topics
 msg = String()
+for i, p in enumerate(pubs):
+    msg.data = f'{i} 0'
+    p.publish(msg)
+for p in pubs:
+    if not p.wait_for_all_acked(Duration(seconds=60)):
+        sys.exit('load_publisher: the recorder did not acknowledge message 0 in 60 s')
+print('publishing', flush=True)
 start = time.monotonic()
 k = 0
 while True:
@@ -63,8 +71,8 @@ def run_recording(spawn, tmp_path: Path, duration_s: float, rate_hz: float = 500
     out = tmp_path / 'load'
     rec = spawn([executable('mcap_record'), '-o', out,
                  *[f'/load/t{i}' for i in range(topics)]], name='mcap_record')
-    pub = spawn([sys.executable, '-c', LOAD, str(duration_s), str(rate_hz), str(topics),
-                 '0.5'], name='load_publisher')
+    pub = spawn([sys.executable, '-c', LOAD, str(duration_s), str(rate_hz), str(topics)],
+                name='load_publisher')
     assert wait_for(lambda: 'sent ' in spawn.output(pub), duration_s + 120), \
         spawn.output(pub) + spawn.output(rec)
     m = re.search(r'sent ([\d ]+) in ([\d.]+) s', spawn.output(pub))
