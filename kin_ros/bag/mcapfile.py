@@ -269,14 +269,32 @@ def _chunk_ref(buf, offset: int, size: int) -> ChunkRef:
 def _decompress(ref: ChunkRef, data: bytes) -> bytes:
     if ref.compression == '':
         return data
+    # Streaming decompressors: the output grows with the data, never to a size a damaged frame
+    # header (or chunk header) claims; at most one byte more than the chunk's stated size.
+    limit = ref.uncompressed_size + 1
     try:
         if ref.compression == 'zstd':
             import zstandard
-            out = zstandard.ZstdDecompressor().decompress(
-                data, max_output_size=ref.uncompressed_size)
+            size = zstandard.frame_content_size(data)
+            if size == ref.uncompressed_size:  # the frame and the chunk agree: one allocation
+                return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+            if size >= 0:
+                raise ChunkDamaged(f'the zstd frame holds {size} bytes, the chunk says '
+                                   f'{ref.uncompressed_size}')
+            reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+            parts, got = [], 0
+            while got < limit:
+                part = reader.read(min(limit - got, 1 << 20))
+                if not part:
+                    break
+                parts.append(part)
+                got += len(part)
+            out = b''.join(parts)
         else:
             import lz4.frame
-            out = lz4.frame.decompress(data)
+            out = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=limit)
+    except ChunkDamaged:
+        raise
     except Exception as err:  # noqa: BLE001 - zstandard and lz4 raise their own types
         raise ChunkDamaged(f'{ref.compression} data do not decompress '
                            f'({str(err).splitlines()[0] if str(err) else type(err).__name__})'
