@@ -35,7 +35,14 @@ __all__ = ['TransformBroadcaster', 'StaticTransformBroadcaster']
 
 
 def _as_list(transform: TransformStamped | Iterable[TransformStamped]) -> list[TransformStamped]:
-    items = [transform] if isinstance(transform, TransformStamped) else list(transform)
+    if isinstance(transform, TransformStamped):
+        items = [transform]
+    else:
+        try:
+            items = list(transform)
+        except TypeError:
+            raise TypeError('send_transform expects geometry_msgs.msg.TransformStamped or a '
+                            f'list of them, got {type(transform).__name__}') from None
     for item in items:
         if not isinstance(item, TransformStamped):
             raise TypeError('send_transform expects geometry_msgs.msg.TransformStamped or a '

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.time import Time
+from tf2_msgs.msg import TFMessage
 
 from kin_ros.bag import buffer_from_bag, summary
 from kin_ros.bag.offline import transforms_in
@@ -138,8 +139,11 @@ def test_publishers_offer_tf2_ros_qos_and_type(probe):
         DurabilityPolicy.TRANSIENT_LOCAL)
     with pytest.raises(TypeError):
         TransformBroadcaster(probe.node, '/tf')
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match='got str'):
         tf.send_transform(['not a transform'])
+    with pytest.raises(TypeError, match='got TFMessage'):
+        static.send_transform(TFMessage())
+    assert static.transforms == []
 
 
 # -- plain rclpy -> kin_ros ------------------------------------------------------------------
