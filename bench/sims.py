@@ -5,22 +5,32 @@
    closed-form arc.
 2. Fleet stepping: one ``integrate_fleet`` step of 1e5 robots against a Python loop calling
    ``integrate`` on the same robots.
-3. Publish rate: the highest ``publish_rate`` at which ``diff_drive_sim`` keeps the p99 error
-   of its step period (from odometry stamps) under 10 %, beside a bare rclpy timer node that
-   publishes an ``Odometry`` per tick (the floor), both running at the same time (same load);
-   and the same p99 while ``cmd_vel`` is flooded, beside that timer node with a ``cmd_vel``
-   callback (a plain rclpy node) receiving the same flood.
-4. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
+3. The pure step: ``DiffDriveSimulator.step`` and the node's whole step (simulate, build and
+   publish odometry, transform and joint states), per call, in this process.
+4. Step timing: the p99 error of the step period (from odometry stamps) of ``diff_drive_sim``
+   beside a bare rclpy timer node that publishes an ``Odometry`` per tick (the floor), at 50,
+   100, 200 and 400 Hz, quiet and under a ``cmd_vel`` flood (the timer node then has a plain
+   ``cmd_vel`` callback receiving the same flood). One shared machine swings from run to run,
+   so the two are interleaved: both processes run, and the one not measured is stopped
+   (SIGSTOP) while the other is measured for a window of ``PERIODS`` periods, in the order
+   sim, floor, floor, sim, ...; each run gives one ratio sim / floor, and the figure is the
+   median of the per-run ratios over ``RUNS`` runs (``--runs N``).
+5. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
    echo node (Twist in, Twist out: the transport floor), in the same run.
 
-Run: ``.venv/bin/python bench/sims.py`` (about 70 s). Prints a Markdown section.
+Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 3 minutes with 5 runs). Prints a
+Markdown section.
 """
 
+import json
 import math
+import os
 from pathlib import Path
 import random
+import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -32,8 +42,15 @@ from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E40
 from kin_ros.models import arc_pose, integrate, integrate_fleet  # noqa: E402
 from kin_ros.process_group import stop_process_group  # noqa: E402
 
-RATES = [50, 100, 200, 400, 800]
-RATE_WINDOW_S = 2.5
+#: Rates (Hz) of the step-timing rows, quiet and under the flood.
+QUIET_RATES = (50, 100, 200, 400)
+FLOOD_RATES = (50, 100, 200)
+#: Interleaved runs per rate and condition (the median of their ratios is the figure).
+RUNS = 5
+#: Periods per measurement window (the p99 of 250 periods is their third-largest error).
+PERIODS = 250
+#: Seconds a resumed process runs before its window starts (its first step is a long one).
+SETTLE_S = 0.4
 LATENCY_SAMPLES = 25
 
 FLOOR_TIMER = """
@@ -48,9 +65,9 @@ def tick():
     m.header.stamp = node.get_clock().now().to_msg()
     pub.publish(m)
 node.create_timer(1.0 / float(sys.argv[1]), tick)
-if len(sys.argv) > 2:  # also take cmd_vel, as a plain rclpy node does: one callback each
-    from geometry_msgs.msg import Twist
-    node.create_subscription(Twist, 'cmd_vel', lambda m: None, 10)
+# Also take cmd_vel, as a plain rclpy node does: one callback per message (none when quiet).
+from geometry_msgs.msg import Twist
+node.create_subscription(Twist, 'cmd_vel', lambda m: None, 10)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, ExternalShutdownException):
@@ -147,35 +164,35 @@ def fleet_rows() -> list[list[str]]:
 # Every ROS participant runs in a process of its own (no shared GIL), with a single-threaded
 # executor: the bench process only starts them and reads their JSON reports.
 
-def _child_stamps(topic: str, seconds: float) -> None:
-    """Record header stamps of ``topic`` (Odometry) for ``seconds`` after the first one."""
-    import json
+def _child_stamps(*topics: str) -> None:
+    """Record (topic index, header stamp ns) of Odometry ``topics`` until stdin closes.
 
+    Prints 'ready' once every topic has delivered, then the JSON list of records.
+    """
     from nav_msgs.msg import Odometry
     import rclpy
     rclpy.init()
     node = rclpy.create_node('bench_stamps')
-    stamps: list[int] = []
-    node.create_subscription(
-        Odometry, topic,
-        lambda m: stamps.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec),
-        1000)
-    while not stamps:
+    records: list[tuple[int, int]] = []
+    for k, topic in enumerate(topics):
+        node.create_subscription(
+            Odometry, topic,
+            lambda m, k=k: records.append(
+                (k, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), 1000)
+    while len({k for k, _ in records}) < len(topics):
         rclpy.spin_once(node, timeout_sec=0.1)
     print('ready', flush=True)
-    stamps.clear()
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    done = threading.Event()
+    threading.Thread(target=lambda: (sys.stdin.read(), done.set()), daemon=True).start()
+    while not done.is_set():
         rclpy.spin_once(node, timeout_sec=0.05)
-    print(json.dumps(stamps), flush=True)
+    print(json.dumps(records), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
 
 def _child_flood(seconds: float) -> None:
     """Publish Twist on cmd_vel as fast as possible for ``seconds``; print the rate."""
-    import json
-
     from geometry_msgs.msg import Twist
     import rclpy
     rclpy.init()
@@ -195,8 +212,6 @@ def _child_flood(seconds: float) -> None:
 
 def _child_latency(out_topic: str, in_topic: str, kind: str) -> None:
     """Publish distinct Twists on ``in_topic``; print delays until each shows on out."""
-    import json
-
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     import rclpy
@@ -256,60 +271,123 @@ def period_p99_error(stamps_ns: list[int], rate: float) -> float:
     return float(np.percentile(np.abs(periods * rate - 1.0), 99))
 
 
-def measure_pair(rate: float, sim_args: list[str], floor_args: list[str],
-                 flood: bool = False) -> tuple[float, float, float]:
-    """Run the simulator and the floor node side by side (same load, same flood).
-
-    Returns (sim p99 period error, floor p99 period error, flood msg/s).
-    """
-    import json
-    procs = [start(sim_args), start(floor_args)]
-    recs = [start(child('stamps', topic, str(RATE_WINDOW_S)), stdout=subprocess.PIPE)
-            for topic in ('odom', 'floor_odom')]
-    flood_rate = 0.0
+def _pause(proc: subprocess.Popen, stop: bool) -> None:
+    """Stop (SIGSTOP) or continue (SIGCONT) a child's whole process group."""
     try:
-        if any(r.stdout.readline().strip() != 'ready' for r in recs):
-            return math.inf, math.inf, 0.0
-        flooder = start(child('flood', str(RATE_WINDOW_S + 0.5)), stdout=subprocess.PIPE) \
-            if flood else None
-        stamps = [json.loads(r.stdout.readline() or '[]') for r in recs]
+        os.killpg(proc.pid, signal.SIGSTOP if stop else signal.SIGCONT)
+    except ProcessLookupError:
+        pass
+
+
+def interleaved(rate: float, flood: bool, runs: int) -> dict:
+    """Measure the simulator and the floor node in alternating windows at ``rate`` Hz.
+
+    Returns per-run p99 errors of both, their ratios, and the flood's rate (msg/s).
+    """
+    sim_exe = str(Path(sys.executable).parent / 'diff_drive_sim')
+    sim = start([sim_exe, '--ros-args', '-p', f'publish_rate:={rate:.1f}',
+                 '-p', 'cmd_vel_timeout:=0.0'])
+    floor = start([sys.executable, '-c', FLOOR_TIMER, str(rate)])
+    rec = subprocess.Popen(child('stamps', 'odom', 'floor_odom'), stdin=subprocess.PIPE,
+                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                           start_new_session=True)
+    window_s = PERIODS / rate
+    flooder = None
+    windows: list[tuple[int, int, int]] = []   # (0 = sim / 1 = floor, t0 ns, t1 ns)
+    try:
+        if rec.stdout.readline().strip() != 'ready':
+            return {}
+        if flood:
+            seconds = runs * 2 * (window_s + SETTLE_S) + 3.0
+            flooder = start(child('flood', f'{seconds:.1f}'), stdout=subprocess.PIPE)
+            time.sleep(1.0)   # the flood reaches both subscribers
+        procs = (sim, floor)
+        for run in range(runs):
+            for who in ((0, 1) if run % 2 == 0 else (1, 0)):
+                _pause(procs[1 - who], True)
+                _pause(procs[who], False)
+                time.sleep(SETTLE_S)
+                t0 = time.time_ns()
+                time.sleep(window_s)
+                windows.append((who, t0, time.time_ns()))
+        for proc in procs:
+            _pause(proc, False)
+        flood_rate = 0.0
         if flooder is not None:
             flood_rate = float(json.loads(flooder.stdout.readline() or '0'))
-            stop_process_group(flooder)
+        rec.stdin.close()
+        records = json.loads(rec.stdout.readline() or '[]')
     finally:
-        for proc in recs + procs:
+        for proc in (sim, floor):
+            _pause(proc, False)
+        for proc in [p for p in (flooder, rec, sim, floor) if p is not None]:
             stop_process_group(proc)
-    return period_p99_error(stamps[0], rate), period_p99_error(stamps[1], rate), flood_rate
+    errors: list[list[float]] = [[], []]
+    for who, t0, t1 in windows:
+        stamps = sorted(t for k, t in records if k == who and t0 <= t <= t1)
+        errors[who].append(period_p99_error(stamps, rate))
+    ratios = [a / b if b > 0 else math.inf for a, b in zip(*errors)]
+    return {'sim': errors[0], 'floor': errors[1], 'ratios': ratios, 'flood': flood_rate}
 
 
-def rate_rows() -> list[list[str]]:
-    """Highest publish_rate held (p99 period error < 10 %): sim beside a bare timer node."""
-    sim = str(Path(sys.executable).parent / 'diff_drive_sim')
-    held_sim = held_floor = 0
-    detail = []
-    for rate in RATES:
-        p_sim, p_floor, _ = measure_pair(
-            rate, [sim, '--ros-args', '-p', f'publish_rate:={rate:.1f}'],
-            [sys.executable, '-c', FLOOR_TIMER, str(rate)])
-        detail.append((rate, p_sim, p_floor))
-        if p_sim < 0.1:
-            held_sim = rate
-        if p_floor < 0.1:
-            held_floor = rate
-    rows = [[f'highest publish_rate of {RATES} with p99 period error < 10 %', f'{held_sim} Hz',
-             f'rclpy timer node: {held_floor} Hz',
-             f'{held_sim / held_floor:.2f}' if held_floor else '-', '>= 200 Hz']]
-    for rate, p_sim, p_floor in detail:
-        rows.append([f'p99 period error @ {rate} Hz', f'{p_sim * 100:.1f} %',
-                     f'rclpy timer node: {p_floor * 100:.1f} %',
-                     f'{p_sim / p_floor:.2f}' if p_floor > 0 else '-', '< 10 %'])
-    p_sim, p_plain, flood_rate = measure_pair(
-        50, [sim, '--ros-args'], [sys.executable, '-c', FLOOR_TIMER, '50', 'sub'], flood=True)
-    rows.append([f'p99 period error @ 50 Hz under a cmd_vel flood ({flood_rate:.0f} msg/s)',
-                 f'{p_sim * 100:.1f} %',
-                 f'rclpy timer node with a cmd_vel callback, same flood: {p_plain * 100:.1f} %',
-                 f'{p_sim / p_plain:.2f}' if p_plain > 0 else '-', '< 10 %'])
+def timing_rows(runs: int) -> list[list[str]]:
+    """P99 period error of the simulator beside the bare timer node, interleaved runs."""
+    rows = []
+    held = {0: 0, 1: 0}
+    for flood, rates in ((False, QUIET_RATES), (True, FLOOD_RATES)):
+        for rate in rates:
+            got = interleaved(rate, flood, runs)
+            if not got:
+                rows.append([f'p99 period error @ {rate} Hz', 'no data', '-', '-', '-'])
+                continue
+            sim, floor = float(np.median(got['sim'])), float(np.median(got['floor']))
+            ratio = float(np.median(got['ratios']))
+            if not flood:
+                held[0] = rate if sim < 0.1 else held[0]
+                held[1] = rate if floor < 0.1 else held[1]
+            where = (f' under a cmd_vel flood ({got["flood"]:.0f} msg/s)' if flood else '')
+            peer = ('rclpy timer node with a cmd_vel callback, same flood' if flood
+                    else 'rclpy timer node')
+            rows.append([f'p99 period error @ {rate} Hz{where}, median of {runs} '
+                         'interleaved runs', f'{sim * 100:.1f} %',
+                         f'{peer}: {floor * 100:.1f} %',
+                         f'{ratio:.2f} (runs {min(got["ratios"]):.2f}..'
+                         f'{max(got["ratios"]):.2f})', '<= 1.5'])
+    rows.insert(0, [f'highest publish_rate of {list(QUIET_RATES)} with median p99 period '
+                    'error < 10 %', f'{held[0]} Hz', f'rclpy timer node: {held[1]} Hz',
+                    f'{held[0] / held[1]:.2f}' if held[1] else '-', '>= 200 Hz'])
     return rows
+
+
+def step_rows() -> list[list[str]]:
+    """Cost of one pure simulator step and of the node's whole step, in this process."""
+    from kin_ros.models import DiffDrive, DiffDriveSimulator, MotionConfig, VelocityCommand
+    sim = DiffDriveSimulator(DiffDrive(0.05, 0.15), MotionConfig(cmd_vel_timeout=0.0))
+    sim.step(VelocityCommand(0.2, 0.1), 0.02)
+    n = 20000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        sim.step(None, 0.02)
+    pure = (time.perf_counter() - t0) / n
+    import rclpy
+
+    from kin_ros.nodes.diff_drive_sim import DiffDriveSim
+    rclpy.init()
+    node = DiffDriveSim()
+    try:
+        node._step_once()
+        n = 3000
+        t0 = time.perf_counter()
+        for _ in range(n):
+            node._step_once()
+        whole = (time.perf_counter() - t0) / n
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return [['DiffDriveSimulator.step (pure, no ROS)', fmt(pure * 1e6, 'µs'), '-', '-', '-'],
+            ['node step: simulate + odom, /tf, joint_states built and published',
+             fmt(whole * 1e6, 'µs'), f'one 200 Hz period: {fmt(5000.0, "µs")}',
+             f'{whole / 0.005 * 100:.1f} % of it', '-']]
 
 
 def _latency(out_topic: str, in_topic: str, kind: str) -> list[float]:
@@ -355,22 +433,27 @@ def main() -> int:
     if len(sys.argv) > 2 and sys.argv[1] == '--child':
         mode, args = sys.argv[2], sys.argv[3:]
         if mode == 'stamps':
-            _child_stamps(args[0], float(args[1]))
+            _child_stamps(*args)
         elif mode == 'flood':
             _child_flood(float(args[0]))
         else:
             _child_latency(*args)
         return 0
+    runs = RUNS
+    if '--runs' in sys.argv:
+        runs = int(sys.argv[sys.argv.index('--runs') + 1])
     local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
-    rows = integrator_rows() + fleet_rows()
-    rows += rate_rows()
+    rows = integrator_rows() + fleet_rows() + step_rows()
+    rows += timing_rows(runs)
     rows += latency_rows()
     print('## Sims')
     print()
     print('Models: constant turn v = 1 m/s, w = 0.5 rad/s for 100 s; fleet of 1e5 random '
           'robots. Nodes: `diff_drive_sim` processes over loopback DDS (fastrtps), periods '
-          "from odometry stamps (the simulator's measured steps), latency to the first "
-          '`odom` carrying a new command.')
+          "from odometry stamps (the simulator's measured steps) in windows of "
+          f'{PERIODS} periods, the simulator and the timer node interleaved (the other one '
+          'stopped) and the median of the per-run ratios; latency to the first `odom` '
+          'carrying a new command.')
     print()
     print('| measure | kin_ros | peer or floor | ratio | goal |')
     print('|---|---|---|---|---|')

@@ -80,6 +80,17 @@ class SpeedLimiter:
         self.limits = limits or SpeedLimits()
         self.reset(initial)
 
+    @property
+    def limits(self) -> SpeedLimits:
+        """Return the limits in force (assign new ones at any time; the history is kept)."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: SpeedLimits) -> None:
+        self._limits = limits
+        self._unlimited = all(math.isnan(getattr(limits, f)) for f in (
+            'min_velocity', 'max_velocity', 'max_acceleration', 'max_deceleration', 'max_jerk'))
+
     def reset(self, value: float = 0.0) -> None:
         """Forget the history: the channel is at ``value`` and not accelerating."""
         self._v0 = float(value)
@@ -92,7 +103,11 @@ class SpeedLimiter:
 
     def step(self, command: float, dt: float) -> float:
         """Limit ``command`` for a step of ``dt`` seconds: velocity, then jerk and acceleration."""
-        lim = self.limits
+        lim = self._limits
+        if self._unlimited:   # every limit off: the command passes (the common case)
+            v = float(command) if dt > 0.0 else self._v0
+            self._v1, self._v0 = self._v0, v
+            return v
         v = lim.clamp_velocity(float(command))
         if dt > 0.0:
             v = limit_jerk(v, self._v0, self._v1, dt, lim)

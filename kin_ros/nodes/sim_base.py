@@ -61,6 +61,9 @@ from kin_ros.ros.conversions import (
     pose_stamped_msg,
     to_transform_stamped,
     twist_components,
+    update_joint_state,
+    update_odometry,
+    update_pose2d_transform,
 )
 
 __all__ = ['ParamSpec', 'CommonConfig', 'COMMON_PARAMETERS', 'VehicleSim', 'LIMIT_FIELDS',
@@ -165,8 +168,7 @@ class VehicleSim(Node):
         self._decorate_every = max(1, round(c.publish_rate / DECORATION_RATE_HZ))
         self._path: deque = deque(maxlen=c.path_length)
         self._path_last: tuple[float, float, float] | None = None
-        self._pose_cov = covariance_from_diagonal(c.pose_covariance)
-        self._twist_cov = covariance_from_diagonal(c.twist_covariance)
+        self._build_messages()
 
         qos = QoSProfile(depth=10)
         self._sim_group = MutuallyExclusiveCallbackGroup()
@@ -298,8 +300,7 @@ class VehicleSim(Node):
         with self._lock:
             self.config = config
             self.apply_runtime(config.motion, extra)
-            self._pose_cov = covariance_from_diagonal(config.pose_covariance)
-            self._twist_cov = covariance_from_diagonal(config.twist_covariance)
+            self._build_messages()
             if config.path_length != self._path.maxlen:
                 self._path = deque(self._path, maxlen=config.path_length)
         return SetParametersResult(successful=True)
@@ -342,20 +343,32 @@ class VehicleSim(Node):
             self.note_state(state)
             self._publish(now, state)
 
+    def _build_messages(self) -> None:
+        """Build the messages every step refills and re-sends (frames, covariances)."""
+        c, s = self.config, self.sim.state
+        pose_cov = covariance_from_diagonal(c.pose_covariance)
+        twist_cov = covariance_from_diagonal(c.twist_covariance)
+        self._odom_msg = odometry_msg(0, c.odom_frame, c.base_frame, s.pose, 0.0, 0.0,
+                                      pose_cov, twist_cov)
+        self._truth_msg = odometry_msg(0, c.odom_frame, c.base_frame, s.pose, 0.0, 0.0,
+                                       pose_cov, twist_cov)
+        self._tf_msg = to_transform_stamped(pose2d_to_transform(*s.pose), c.odom_frame,
+                                            c.base_frame, 0)
+        self._joint_msg = joint_state_msg(0, self.joint_names, s.joint_positions,
+                                          s.joint_velocities)
+
     def _publish(self, now: int, state: SimState) -> None:
         c = self.config
         pose = state.pose
-        self.odom_pub.publish(odometry_msg(now, c.odom_frame, c.base_frame, pose, state.v,
-                                           state.w, self._pose_cov, self._twist_cov))
+        # The messages are refilled in place: publish() has serialised the previous ones.
+        self.odom_pub.publish(update_odometry(self._odom_msg, now, pose, state.v, state.w))
         if c.enable_odom_tf:
-            self.tf.send_transform(to_transform_stamped(pose2d_to_transform(*pose),
-                                                        c.odom_frame, c.base_frame, now))
-        self.joint_pub.publish(joint_state_msg(now, self.joint_names, state.joint_positions,
-                                               state.joint_velocities))
+            self.tf.send_transform(update_pose2d_transform(self._tf_msg, now, pose))
+        self.joint_pub.publish(update_joint_state(self._joint_msg, now, state.joint_positions,
+                                                  state.joint_velocities))
         if self.truth_pub is not None:
-            self.truth_pub.publish(odometry_msg(now, c.odom_frame, c.base_frame,
-                                                state.true_pose, state.v_true, state.w_true,
-                                                self._pose_cov, self._twist_cov))
+            self.truth_pub.publish(update_odometry(self._truth_msg, now, state.true_pose,
+                                                   state.v_true, state.w_true))
         if self.clock_pub is not None:
             self.clock_pub.publish(clock_msg(now))
         if c.publish_path:

@@ -6,6 +6,7 @@ Built from core values: planar poses ``(x, y, yaw)`` in metres and radians (REP 
 
 from __future__ import annotations
 
+import math
 from typing import Iterable, Sequence
 
 from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped
@@ -22,7 +23,7 @@ __all__ = [
     'covariance_from_diagonal', 'diagonal_from_covariance', 'pose2d_to_transform',
     'pose2d_to_msg', 'pose2d_from_msg', 'odometry_msg', 'joint_state_msg', 'clock_msg',
     'pose_stamped_msg', 'path_msg', 'twist_components', 'twist_msg', 'box_marker',
-    'line_strip_marker',
+    'line_strip_marker', 'update_odometry', 'update_pose2d_transform', 'update_joint_state',
 ]
 
 
@@ -176,3 +177,53 @@ def line_strip_marker(ns: str, marker_id: int, frame: str, stamp_ns: int,
     m.scale.x = float(width)
     m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
     return m
+
+
+# In-place updates for a publisher that re-sends the same message every step (a simulator):
+# rclpy serialises a message during ``publish``, so the object can be filled again at once.
+# Only the fields that change are written; frames and covariances stay as first built.
+
+def _set_stamp(stamp, stamp_ns: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+
+
+def update_odometry(msg: Odometry, stamp_ns: int, pose: tuple[float, float, float], v: float,
+                    w: float) -> Odometry:
+    """Refill an ``Odometry`` from ``odometry_msg``: stamp, planar pose (m, rad), twist.
+
+    The orientation is the yaw rotation about z, as ``Quaternion.from_yaw``; returns ``msg``.
+    """
+    _set_stamp(msg.header.stamp, stamp_ns)
+    p = msg.pose.pose
+    x, y, yaw = pose
+    p.position.x = float(x)
+    p.position.y = float(y)
+    h = 0.5 * float(yaw)
+    p.orientation.z = math.sin(h)
+    p.orientation.w = math.cos(h)
+    t = msg.twist.twist
+    t.linear.x = float(v)
+    t.angular.z = float(w)
+    return msg
+
+
+def update_pose2d_transform(msg, stamp_ns: int, pose: tuple[float, float, float]):
+    """Refill a ``TransformStamped`` with a planar pose (m, rad) and ``stamp_ns``; return it."""
+    _set_stamp(msg.header.stamp, stamp_ns)
+    tr = msg.transform
+    x, y, yaw = pose
+    tr.translation.x = float(x)
+    tr.translation.y = float(y)
+    h = 0.5 * float(yaw)
+    tr.rotation.z = math.sin(h)
+    tr.rotation.w = math.cos(h)
+    return msg
+
+
+def update_joint_state(msg: JointState, stamp_ns: int, positions: Sequence[float],
+                       velocities: Sequence[float]) -> JointState:
+    """Refill a ``JointState`` from ``joint_state_msg``: stamp, positions (rad), velocities."""
+    _set_stamp(msg.header.stamp, stamp_ns)
+    msg.position = positions
+    msg.velocity = velocities
+    return msg
