@@ -359,8 +359,12 @@ def main() -> int:
             ok = [sent / STEP_S for b, _, sent, got in rows
                   if b == batch and got[k] >= LOSSLESS * sent]
             best[k] = max(ok) if ok else 0.0
-        ratio = (f'{best["kin"] / best["tf2"]:.2f}' if 'tf2' in best and best['tf2']
-                 else '-')
+        if 'tf2' not in best:
+            ratio = '-'
+        elif best['tf2']:
+            ratio = f'{best["kin"] / best["tf2"]:.2f}'
+        else:
+            ratio = '> 1 (tf2_ros lost data at every step)' if best['kin'] else '-'
         print(f'| {batch} | ' + ' | '.join(f'{best[k]:.0f}' for k in kinds)
               + f' | {ratio} | >= 1.0 (no loss) |')
     print('\nThe machine is shared (2 cores, other work running); the ratios are from the '

@@ -168,6 +168,7 @@ class Buffer(BufferInterface):
             cache_time = DEFAULT_CACHE_TIME
         self.cache_time = cache_time
         self.core = TransformBuffer(duration_to_ns(cache_time))
+        self._core_set = self.core.set_transform_tuple
         self.node = node
         self.clock = node.get_clock() if node is not None else Clock()
         self.srv = None
@@ -192,7 +193,7 @@ class Buffer(BufferInterface):
         except AttributeError:
             self._insert(transform, authority, False)  # logs the bad input
             return
-        if not self.core.set_transform_tuple(pose, parent, child, stamp_ns, False, authority):
+        if not self._core_set(pose, parent, child, stamp_ns, False, authority):
             if not self._rejected_logged:
                 self._log_rejected()
 

@@ -235,7 +235,8 @@ class TransformBuffer:
                 f'"{authority}" because of a nan or infinite value in the transform '
                 f'({tx} {ty} {tz}) ({qw} {qx} {qy} {qz})', child)
         n2 = qw * qw + qx * qx + qy * qy + qz * qz
-        if n2 != 1.0:
+        d = n2 - 1.0
+        if d > 4.5e-16 or d < -4.5e-16:  # beyond the rounding of a unit quaternion
             norm = sqrt(n2)
             if not abs(n2 - 1.0) < QUATERNION_NORM_TOLERANCE:
                 what = 'a zero quaternion' if n2 == 0.0 else f'a quaternion of norm {norm:.6g}'
@@ -263,7 +264,9 @@ class TransformBuffer:
                     f'TF_KIND_SWITCH: Ignoring {kind} transform for child_frame_id "{child}" '
                     f'from authority "{authority}" because "{child}" is already a {was} frame '
                     f'(from authority "{cache.authority}"); a frame is either static or dynamic')
-            elif (why := cache.rejects(stamp_ns)) is not None:
+            elif (not static and not fresh
+                  and stamp_ns < cache.stamps[-1] - self.cache_time_ns):
+                why = cache.rejects(stamp_ns)
                 refused = (
                     f'TF_OLD_DATA ignoring data from the past for frame {child} at time '
                     f'{format_stamp(stamp_ns)} according to authority {authority}: {why}')

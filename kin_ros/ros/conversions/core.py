@@ -192,6 +192,13 @@ def pose_tuple_to_transform_stamped(pose: tuple[float, ...], parent: str, child:
 def pose_tuple_from_transform_stamped(
         msg: TransformStamped) -> tuple[tuple[float, ...], str, str, int]:
     """Split a ``TransformStamped`` into ``((qw, qx, qy, qz, tx, ty, tz), parent, child, ns)``."""
+    try:  # the generated classes' slots: the insert path, about 1.5x cheaper than properties
+        tr, header = msg._transform, msg._header
+        r, t, stamp = tr._rotation, tr._translation, header._stamp
+        return ((r._w, r._x, r._y, r._z, t._x, t._y, t._z), header._frame_id,
+                msg._child_frame_id, stamp._sec * _NS_PER_S + stamp._nanosec)
+    except AttributeError:  # another object with the same fields
+        pass
     r, t, stamp = msg.transform.rotation, msg.transform.translation, msg.header.stamp
     return ((r.w, r.x, r.y, r.z, t.x, t.y, t.z), msg.header.frame_id, msg.child_frame_id,
             stamp.sec * _NS_PER_S + stamp.nanosec)
