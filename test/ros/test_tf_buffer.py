@@ -192,8 +192,13 @@ def _ts(parent, child, stamp_ns, x=0.0):
 
 
 def test_tf2_ros_module_names_hold_the_same_classes():
-    from kin_ros.ros import buffer, buffer_interface, static_transform_broadcaster
-    from kin_ros.ros import transform_broadcaster, transform_listener
+    from kin_ros.ros import (
+        buffer,
+        buffer_interface,
+        static_transform_broadcaster,
+        transform_broadcaster,
+        transform_listener,
+    )
     assert buffer.Buffer is kr.Buffer and issubclass(kr.Buffer, buffer_interface.BufferInterface)
     assert transform_listener.TransformListener is kr.TransformListener
     assert transform_broadcaster.TransformBroadcaster is kr.TransformBroadcaster
