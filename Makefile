@@ -16,7 +16,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 PYTEST := $(PY) -m pytest
 
-.PHONY: setup test test-core test-ros test-repeat lint demo bench soak clean
+.PHONY: setup setup-browser test test-core test-ros test-repeat lint demo bench soak clean
 
 setup: $(VENV)/.kin_ros-setup
 
@@ -35,7 +35,12 @@ $(VENV)/.kin_ros-setup: requirements.txt setup.py setup.cfg package.xml interfac
 test-core: setup
 	KIN_ROS_BLOCK_RCLPY=1 $(PYTEST) test/core
 
-test-ros: setup
+# The browser test (test/ros/test_live_app.py) needs Chromium (apt-get) and Foxglove Studio's
+# web app from npm (test/browser/package-lock.json); it skips, saying why, if they are missing.
+setup-browser:
+	@bash test/browser/setup.sh
+
+test-ros: setup setup-browser
 	$(PYTEST) test/ros
 
 # Flake hunting: the ROS tests N times in a row, LOAD of the runs (every N/LOAD-th) beside a

@@ -87,11 +87,15 @@ class _Relay:
                             f'the front refused the connection ({exc})')
             await self.client.close(1011, 'server unavailable')
             return
+        peer = self.client.remote_address
+        peer = f'{peer[0]}:{peer[1]}' if peer else 'unknown'
+        self.front.info(f'Foxglove client {peer} connected ({chosen})')
         down = asyncio.create_task(self._downstream())
         up = asyncio.create_task(self._upstream())
         try:
             await asyncio.wait({down, up}, return_when=asyncio.FIRST_COMPLETED)
         finally:
+            self.front.info(f'Foxglove client {peer} disconnected')
             for task in (down, up):
                 task.cancel()
             await asyncio.gather(down, up, return_exceptions=True)
@@ -184,11 +188,16 @@ class WebSocketFront:
     """
 
     def __init__(self, host: str, port: int, upstream_url: str, latched: LatchedLookup,
-                 warn: Callable[[str], None] | None = None):
-        """Bind ``host:port`` (0: a free port) and start serving in a thread."""
+                 warn: Callable[[str], None] | None = None,
+                 info: Callable[[str], None] | None = None):
+        """Bind ``host:port`` (0: a free port) and start serving in a thread.
+
+        ``warn`` gets one line per refused client, ``info`` one per connection and its end.
+        """
         self.upstream_url = upstream_url
         self.latched = latched
         self.warn = warn or (lambda text: None)
+        self.info = info or (lambda text: None)
         self._loop = asyncio.new_event_loop()
         self._relays: set[asyncio.Task] = set()
         self._server = None

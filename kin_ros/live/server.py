@@ -122,12 +122,14 @@ class LiveServer:
 
     ``host`` defaults to loopback; the server binds nothing else unless told. ``port`` 0 picks
     a free port (read it back from ``port``). Raises ``LiveServerError`` with the cause and the
-    fix when the address cannot be bound. ``warn`` receives one line per refused client.
+    fix when the address cannot be bound. ``warn`` receives one line per refused client,
+    ``info`` one per client that connects (with its subprotocol) or leaves.
     """
 
     def __init__(self, host: str = '127.0.0.1', port: int = 8765,
                  name: str = 'kin_ros foxglove_bridge', message_backlog_size: int = 1024,
-                 warn: Callable[[str], None] | None = None):
+                 warn: Callable[[str], None] | None = None,
+                 info: Callable[[str], None] | None = None):
         """Start serving at once on ``host:port``."""
         if not 0 <= port <= 65535:
             raise LiveServerError(f'port {port} is out of range: use 0..65535 (0 = any free)')
@@ -144,7 +146,7 @@ class LiveServer:
             raise LiveServerError(f'Foxglove WebSocket server not started: {exc}') from exc
         try:
             self._front = WebSocketFront(host, port, f'ws://127.0.0.1:{self._server.port}',
-                                         self.latched_messages, warn)
+                                         self.latched_messages, warn, info)
         except (OSError, ValueError) as exc:
             self._server.stop()
             reason = f'{type(exc).__name__}: {exc}'

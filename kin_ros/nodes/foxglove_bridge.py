@@ -86,7 +86,7 @@ class FoxgloveBridge(Node):
             self.get_logger().warning(
                 f'host {self.config.host} is not loopback: other machines can connect')
         self.server = LiveServer(self.config.host, self.config.port,
-                                 warn=self.get_logger().warning)
+                                 warn=self.get_logger().warning, info=self.get_logger().info)
         self.core = FoxgloveBridgeCore(
             self, self.server, TopicFilter(self.config.topics, self.config.exclude))
         self.get_logger().info(
