@@ -4,14 +4,13 @@ Three methods, each for one pose (floats) or a whole fleet at once (numpy arrays
 
 - ``exact``: the arc that a constant twist really drives. Written as
   ``dx = v dt cos(yaw + w dt / 2) sinc(w dt / 2)`` (and ``sin`` for ``dy``), which equals the
-  lecture's ``(v / w)(sin(yaw + w dt) - sin yaw)`` but has no cancellation as ``w -> 0``:
+  arc formula ``(v / w)(sin(yaw + w dt) - sin yaw)`` but has no cancellation as ``w -> 0``:
   ``sinc`` switches to its series below a threshold, so the straight-line limit
   ``dx = v dt cos(yaw)`` comes out with full precision (the formula over ``w`` loses every
   digit as ``w -> 0``, and the straight line is ``x += v dt cos(yaw)``,
   ``y += v dt sin(yaw)``).
 - ``rk2``: the midpoint rule (heading at ``yaw + w dt / 2``), as ros2_controllers' odometry.
-- ``euler``: the first-order model (heading at the start of the step), as the lecture's
-  discrete model.
+- ``euler``: the first-order discrete model (heading at the start of the step).
 
 Units: metres, radians, seconds; ``v`` in m/s along the body x axis, ``w`` in rad/s about z.
 """

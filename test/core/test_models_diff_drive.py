@@ -11,7 +11,7 @@ from kin_ros.models import DiffDrive, SkidSteer, integrate
 speeds = st.floats(-20.0, 20.0, allow_nan=False)
 
 
-def test_lecture_example_wheel_speeds():
+def test_worked_example_wheel_speeds():
     # R = 0.05 m, L = 0.15 m, v = 0.1 m/s, w = 0.05 rad/s -> 2.075 and 1.925 rad/s.
     model = DiffDrive(wheel_radius=0.05, wheel_separation=0.15)
     wheels = model.inverse(0.1, 0.05)

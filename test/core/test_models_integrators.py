@@ -42,7 +42,7 @@ def test_exact_matches_closed_arc_in_one_step_and_many():
         assert p.yaw == pytest.approx(wrap_angle(ref[2]), abs=1e-12)
 
 
-def test_lecture_turn_one_second():
+def test_worked_example_turn_one_second():
     # v = 0.1 m/s, w = 0.05 rad/s (the worked example), from the origin for 1 s.
     p = integrate((0.0, 0.0, 0.0), 0.1, 0.05, 1.0)
     assert p.x == pytest.approx(2.0 * math.sin(0.05), rel=1e-14)
@@ -75,7 +75,7 @@ def test_exact_closes_circle_with_uneven_steps():
 
 
 def test_small_w_keeps_full_precision():
-    # ERRATA 2: (v/w)(cos yaw - cos(yaw + w dt)) cancels to 0 here; the arc is w dt^2 v / 2.
+    # (v/w)(cos yaw - cos(yaw + w dt)) cancels to 0 here in floats; the arc is w dt^2 v / 2.
     w = 1e-10
     naive_y = closed_arc(0.0, 0.0, 0.0, 1.0, w, 1.0)[1]
     assert naive_y == 0.0  # the printed formula lost everything

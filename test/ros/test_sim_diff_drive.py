@@ -111,7 +111,7 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
                                                                   0.05, 0.06]
     assert sum(first.pose.covariance) == sum([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])  # off-diagonal 0
 
-    # The lecture's command: v = 0.1 m/s, w = 0.05 rad/s.
+    # The worked example's command: v = 0.1 m/s, w = 0.05 rad/s.
     cmd = Commander(probe.node)
     try:
         cmd.cmd = (0.1, 0.05)
@@ -128,7 +128,7 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
         assert math.hypot(got[0] - expected.x, got[1] - expected.y) < 1e-10
         assert abs(wrap_angle(got[2] - expected.yaw)) < 1e-10
         assert elapsed(a, b) > 1.0
-        # Wheel speeds of the lecture's example (left, right).
+        # Wheel speeds of the worked example (R = 0.05 m, L = 0.15 m), left then right.
         wheel = [j for j in joints if abs(j.velocity[0] - 1.925) < 1e-9]
         assert wheel, [list(j.velocity) for j in joints[-3:]]
         assert list(wheel[-1].name) == ['left_wheel_joint', 'right_wheel_joint']
