@@ -108,7 +108,8 @@ def read_metadata_yaml(path: str | Path) -> dict[str, Any]:
     """Read and check ``metadata.yaml``; return the inner metadata mapping."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+        data = yaml.load(path.read_text(encoding='utf-8'),
+                         Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
         problem = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise BagError(f'cannot parse metadata.yaml ({problem}): repair or delete it, or open '

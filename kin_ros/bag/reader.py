@@ -106,9 +106,12 @@ def _topic_types(meta: dict | None) -> dict[str, str]:
     return out
 
 
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)   # libyaml when PyYAML has it
+
+
 def _parse_serialized(text: str, where: Path) -> dict | None:
     try:
-        return validate(yaml.safe_load(text), where)
+        return validate(yaml.load(text, Loader=_LOADER), where)
     except (yaml.YAMLError, BagError, RecursionError):
         return None
 
@@ -134,21 +137,40 @@ class _File:
         self.lost_chunks: list[tuple[int, str, int]] = []   # (offset, why, messages if known)
         self.undecodable: dict[str, str] = {}
         self.bad_messages: dict[str, int] = {}
-        self.metadata = None
-        self.ros_distro = None
-        for meta in self.layout.metadata:
-            if meta.name != 'rosbag2':
-                continue
-            if 'serialized_metadata' in meta.metadata:
-                parsed = _parse_serialized(meta.metadata['serialized_metadata'], path)
-                if parsed is not None:
-                    self.metadata = parsed
-            if 'ROS_DISTRO' in meta.metadata:
-                self.ros_distro = meta.metadata['ROS_DISTRO']
-        self.types = dict(bag_types or {})
-        self.types.update(_topic_types(self.metadata))
+        self._bag_types = bag_types or {}
+        self._metadata: dict | None | bool = False   # parsed on first use (YAML is slow)
+        self._types: dict[str, str] | None = None
         self._decoders: dict[int, Callable | None] = {}
         self._index_counts: dict[int, int] | None = None
+
+    @property
+    def metadata(self) -> dict | None:
+        """The bag metadata of the file's last valid ``rosbag2`` record, or None."""
+        if self._metadata is False:
+            self._metadata = None
+            for meta in reversed(self.layout.metadata):
+                if meta.name == 'rosbag2' and 'serialized_metadata' in meta.metadata:
+                    self._metadata = _parse_serialized(meta.metadata['serialized_metadata'],
+                                                       self.path)
+                    if self._metadata is not None:
+                        break
+        return self._metadata
+
+    @property
+    def ros_distro(self) -> str | None:
+        """The ``ROS_DISTRO`` of a ``rosbag2`` record (older rosbag2 writes only that)."""
+        for meta in reversed(self.layout.metadata):
+            if meta.name == 'rosbag2' and 'ROS_DISTRO' in meta.metadata:
+                return meta.metadata['ROS_DISTRO']
+        return None
+
+    @property
+    def types(self) -> dict[str, str]:
+        """Topic -> type from the bag's metadata.yaml and the file's metadata record."""
+        if self._types is None:
+            self._types = dict(self._bag_types)
+            self._types.update(_topic_types(self.metadata))
+        return self._types
 
     def close(self) -> None:
         self.mf.close()
@@ -160,7 +182,10 @@ class _File:
         self.close()
 
     def type_name(self, channel: Channel) -> str:
-        return type_of(self.schemas.get(channel.schema_id), self.types.get(channel.topic, ''))
+        schema = self.schemas.get(channel.schema_id)
+        if schema is not None and schema.name:
+            return schema.name
+        return type_of(None, self.types.get(channel.topic, ''))
 
     def decoder(self, channel: Channel) -> Callable | None:
         """Return the channel's decoder, or None (warned once) when it cannot be decoded."""
