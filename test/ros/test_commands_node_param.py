@@ -9,7 +9,7 @@ import math
 import sys
 
 from nav_msgs.msg import Odometry
-from test_commands_topic import cli, start_sim
+from test_commands_topic import cli_all, start_sim
 import yaml
 
 from conftest import wait_for
@@ -28,10 +28,11 @@ def test_node_list_and_info(spawn, probe):
     start_sim(spawn, 'cmd_node', 'publish_rate:=10.0')
     odoms = probe.collect(Odometry, '/cmd_node/odom')
     assert wait_for(lambda: odoms, 30.0)
-    out = cli('node', 'list')
+    out, info, wrong = cli_all(['node', 'list'], ['node', 'info', '/cmd_node/sim'],
+                               ['node', 'info', '/cmd_node/simm'])
     assert out.returncode == 0 and '/cmd_node/sim' in out.stdout.splitlines(), out.stdout
     assert not any(n.split('/')[-1].startswith('_') for n in out.stdout.splitlines())
-    out = cli('node', 'info', '/cmd_node/sim')
+    out = info
     assert out.returncode == 0, out.stderr
     text = out.stdout
     assert text.startswith('/cmd_node/sim\n  Subscribers:\n    /cmd_node/cmd_vel: '
@@ -43,7 +44,7 @@ def test_node_list_and_info(spawn, probe):
     publishers = text.split('  Publishers:\n')[1].split('  Service Servers:')[0]
     assert '    /cmd_node/odom: nav_msgs/msg/Odometry\n' in publishers
     assert '    /cmd_node/sim/reset: std_srvs/srv/Trigger\n' in text
-    out = cli('node', 'info', '/cmd_node/simm')
+    out = wrong
     assert out.returncode == 1
     assert out.stderr == ("kin_ros node: Unknown node '/cmd_node/simm' (did you mean "
                           '/cmd_node/sim?)\n')
@@ -54,22 +55,21 @@ def test_param_get_set_changes_the_simulator_and_dump_restarts_it(spawn, probe, 
     odoms = probe.collect(Odometry, '/cmd_param/odom', depth=10000)
     assert wait_for(lambda: odoms, 30.0)
 
-    out = cli('param', 'list', '/cmd_param/sim')
+    out, get, hidden = cli_all(['param', 'list', '/cmd_param/sim'],
+                               ['param', 'get', '/cmd_param/sim', 'wheel_radius'],
+                               ['param', 'get', 'cmd_param/sim', 'wheel_radius', '--hide-type'])
     names = [line.strip() for line in out.stdout.splitlines()]
     assert out.returncode == 0 and names == sorted(names)
     assert {'wheel_radius', 'linear.x.max_velocity', 'cmd_vel_timeout'} <= set(names)
     assert all(line.startswith('  ') for line in out.stdout.splitlines())
-    out = cli('param', 'get', '/cmd_param/sim', 'wheel_radius')
-    assert out.stdout == 'Double value is: 0.07\n', out.stderr
-    out = cli('param', 'get', 'cmd_param/sim', 'wheel_radius', '--hide-type')
-    assert out.stdout == '0.07\n'
+    assert get.stdout == 'Double value is: 0.07\n', get.stderr
+    assert hidden.stdout == '0.07\n'
 
     # A speed limit set with the command caps what the simulator then does ('1' is an
     # integer: the command makes it the double the parameter is declared as).
-    out = cli('param', 'set', '/cmd_param/sim', 'linear.x.max_velocity', '0.1')
-    assert (out.returncode, out.stdout) == (0, 'Set parameter successful\n'), out.stderr
-    out = cli('param', 'set', '/cmd_param/sim', 'cmd_vel_timeout', '1')
-    assert (out.returncode, out.stdout) == (0, 'Set parameter successful\n'), out.stderr
+    for out in cli_all(['param', 'set', '/cmd_param/sim', 'linear.x.max_velocity', '0.1'],
+                       ['param', 'set', '/cmd_param/sim', 'cmd_vel_timeout', '1']):
+        assert (out.returncode, out.stdout) == (0, 'Set parameter successful\n'), out.stderr
     start = len(odoms)
     pub = spawn([executable('kin_ros'), 'topic', 'pub', '/cmd_param/cmd_vel',
                  'geometry_msgs/msg/Twist', '{linear: {x: 0.5}}', '-r', '20', '-p', '0'],
@@ -79,17 +79,19 @@ def test_param_get_set_changes_the_simulator_and_dump_restarts_it(spawn, probe, 
     assert max(speeds) == 0.1 and speeds[-1] == 0.1
     spawn.stop(pub)
 
-    out = cli('param', 'set', '/cmd_param/sim', 'wheel_radius', '0.1')
-    assert out.returncode == 1
-    assert out.stderr.startswith('Setting parameter failed: ') and 'read-only' in out.stderr
-    out = cli('param', 'set', '/cmd_param/sim', 'integration', 'leapfrog')
-    assert out.returncode == 1 and 'integration must be one of' in out.stderr
-    out = cli('param', 'get', '/cmd_param/sim', 'wheel_radiu')
-    assert (out.returncode, out.stdout) == (1, 'Parameter not set.\n')
-    assert out.stderr == ("/cmd_param/sim has no parameter 'wheel_radiu' (did you mean "
-                          'wheel_radius?)\n')
+    read_only, bad, missing, out = cli_all(
+        ['param', 'set', '/cmd_param/sim', 'wheel_radius', '0.1'],
+        ['param', 'set', '/cmd_param/sim', 'integration', 'leapfrog'],
+        ['param', 'get', '/cmd_param/sim', 'wheel_radiu'],
+        ['param', 'dump', '/cmd_param/sim'])
+    assert read_only.returncode == 1
+    assert read_only.stderr.startswith('Setting parameter failed: ')
+    assert 'read-only' in read_only.stderr
+    assert bad.returncode == 1 and 'integration must be one of' in bad.stderr
+    assert (missing.returncode, missing.stdout) == (1, 'Parameter not set.\n')
+    assert missing.stderr == ("/cmd_param/sim has no parameter 'wheel_radiu' (did you mean "
+                              'wheel_radius?)\n')
 
-    out = cli('param', 'dump', '/cmd_param/sim')
     assert out.returncode == 0, out.stderr
     dumped = yaml.safe_load(out.stdout)
     params = dumped['/cmd_param/sim']['ros__parameters']
@@ -102,21 +104,23 @@ def test_param_get_set_changes_the_simulator_and_dump_restarts_it(spawn, probe, 
     params_file.write_text(yaml.safe_dump({'/cmd_param2/sim': dumped['/cmd_param/sim']}))
     spawn([executable('diff_drive_sim'), '--ros-args', '-r', '__ns:=/cmd_param2', '-r',
            '__node:=sim', '--params-file', str(params_file)], name='sim2')
-    out = cli('param', 'get', '/cmd_param2/sim', 'linear.x.max_velocity')
-    assert out.stdout == 'Double value is: 0.1\n', out.stderr
-    out = cli('param', 'get', '/cmd_param2/sim', 'wheel_radius')
-    assert out.stdout == 'Double value is: 0.07\n', out.stderr
+    limit, radius = cli_all(['param', 'get', '/cmd_param2/sim', 'linear.x.max_velocity'],
+                            ['param', 'get', '/cmd_param2/sim', 'wheel_radius'])
+    assert limit.stdout == 'Double value is: 0.1\n', limit.stderr
+    assert radius.stdout == 'Double value is: 0.07\n', radius.stderr
 
 
 def test_param_errors_name_the_node(spawn):
     stuck = spawn([sys.executable, '-c', STUCK_NODE], name='stuck')
     assert wait_for(lambda: 'up' in spawn.output(stuck), 60.0)
-    out = cli('param', 'get', '/cmd_stuck/stuck', 'use_sim_time', '--service-timeout', '1')
+    out, wrong = cli_all(['param', 'get', '/cmd_stuck/stuck', 'use_sim_time',
+                          '--service-timeout', '1'],
+                         ['param', 'dump', '/cmd_stuck/stuk', '--timeout', '1'])
     assert out.returncode == 1, out.stdout
     assert out.stderr == (
         "kin_ros param: node '/cmd_stuck/stuck' did not answer /cmd_stuck/stuck/get_parameters "
         'within 1 s (is it busy or blocked?)\n'), out.stderr
-    out = cli('param', 'dump', '/cmd_stuck/stuk', '--timeout', '1')
+    out = wrong
     assert out.returncode == 1
     assert out.stderr == ("kin_ros param: Unknown node '/cmd_stuck/stuk' (did you mean "
                           '/cmd_stuck/stuck?)\n')

@@ -30,6 +30,22 @@ def cli(*args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
                           timeout=timeout)
 
 
+def cli_all(*commands: list[str], timeout: float = 120.0) -> list[subprocess.CompletedProcess]:
+    """Run several ``kin_ros`` commands at once (each discovers the graph by itself)."""
+    procs = [subprocess.Popen([executable('kin_ros'), *args], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for args in commands]
+    results = []
+    for args, proc in zip(commands, procs):
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            for p in procs:
+                p.kill()
+            raise
+        results.append(subprocess.CompletedProcess([*args], proc.returncode, out, err))
+    return results
+
+
 def start_sim(spawn, namespace: str, *params: str):
     """Start ``diff_drive_sim`` as ``/<namespace>/sim`` with ``-p`` settings ``params``."""
     args = [executable('diff_drive_sim'), '--ros-args', '-r', f'__ns:=/{namespace}',
@@ -64,7 +80,12 @@ def test_echo_yaml_is_the_published_message(spawn, probe):
     probe.node.create_timer(0.05, send)
     assert wait_for(lambda: odoms, 30.0), 'no odometry from the simulator'
 
-    out = cli('topic', 'echo', '/cmd_echo/odom', '--once')
+    out, joints, field, csv = cli_all(
+        ['topic', 'echo', '/cmd_echo/odom', '--once'],
+        ['topic', 'echo', 'cmd_echo/test_joints', '--once'],      # relative name, from /
+        ['topic', 'echo', '/cmd_echo/test_joints', '--once', '--field', 'name'],
+        ['topic', 'echo', '/cmd_echo/test_joints', 'sensor_msgs/msg/JointState', '--once',
+         '--csv', '--qos-reliability', 'reliable'])
     assert out.returncode == 0, out.stderr
     assert out.stdout.endswith('\n---\n') and len(documents(out.stdout)) == 1
     echoed, _ = message_from_yaml(Odometry, documents(out.stdout)[0])
@@ -72,17 +93,12 @@ def test_echo_yaml_is_the_published_message(spawn, probe):
     assert same and echoed == same[0]
     assert yaml.safe_load(out.stdout.split('---')[0])['child_frame_id'] == 'cmd_echo/base_link'
 
-    out = cli('topic', 'echo', 'cmd_echo/test_joints', '--once')   # relative name, from /
-    assert out.returncode == 0, out.stderr
-    echoed, _ = message_from_yaml(JointState, documents(out.stdout)[0])
+    assert joints.returncode == 0, joints.stderr
+    echoed, _ = message_from_yaml(JointState, documents(joints.stdout)[0])
     assert echoed == sent[echoed.header.stamp.sec - 1000]
-
-    out = cli('topic', 'echo', '/cmd_echo/test_joints', '--once', '--field', 'name')
-    assert out.stdout == "['left', 'right']\n---\n"
-    out = cli('topic', 'echo', '/cmd_echo/test_joints', 'sensor_msgs/msg/JointState', '--once',
-              '--csv', '--qos-reliability', 'reliable')
-    assert out.returncode == 0, out.stderr
-    fields = out.stdout.strip().split(',')
+    assert field.stdout == "['left', 'right']\n---\n"
+    assert csv.returncode == 0, csv.stderr
+    fields = csv.stdout.strip().split(',')
     assert fields[1:] == ['999999999', "it's base_link: 1", 'left', 'right',
                           str(0.5 * (int(fields[0]) - 1000)), '-1e-09', '3.25', '1e+17', '']
 
@@ -102,14 +118,12 @@ def test_echo_errors_are_one_line(spawn, probe):
         (['topic', 'hz', '/cmd_err/odometry'],
          "kin_ros topic: Unknown topic '/cmd_err/odometry' (did you mean /cmd_err/odom?)"),
     ]
-    for args, line in cases:
-        out = cli(*args)
+    # Nothing publishes on the last topic: --timeout ends echo with status 1 and says so.
+    cases.append((['topic', 'echo', '/cmd_err/quiet', 'std_msgs/msg/String', '--timeout', '1'],
+                  "kin_ros topic: no message on '/cmd_err/quiet' within 1 s"))
+    for (args, line), out in zip(cases, cli_all(*[args for args, _ in cases])):
         assert out.returncode == 1, (args, out.stdout, out.stderr)
         assert out.stderr.startswith(line) and out.stderr.count('\n') == 1, out.stderr
-    # Nothing publishes on the topic: --timeout ends echo with status 1 and says so.
-    out = cli('topic', 'echo', '/cmd_err/quiet', 'std_msgs/msg/String', '--timeout', '1')
-    assert out.returncode == 1
-    assert out.stderr == "kin_ros topic: no message on '/cmd_err/quiet' within 1 s\n"
 
 
 def test_pub_drives_the_simulator(spawn, probe):
@@ -180,16 +194,15 @@ def test_hz_bw_list_and_info(spawn, probe):
     assert match.group(3) == match.group(4) == match.group(5) == f'{size / 1000:.2f}'
     assert 0.5 * size * 50 < float(match.group(1)) * 1000 < 1.5 * size * 50
 
-    out = cli('topic', 'list', '-t')
-    assert '/cmd_hz/odom [nav_msgs/msg/Odometry]\n' in out.stdout, out.stdout
-    assert '/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]\n' in out.stdout
-    out = cli('topic', 'info', '/cmd_hz/odom')
-    lines = out.stdout.splitlines()
-    assert lines[:2] == ['Type: nav_msgs/msg/Odometry', 'Publisher count: 1'], out.stdout
+    listed, info, verbose = cli_all(['topic', 'list', '-t'], ['topic', 'info', '/cmd_hz/odom'],
+                                    ['topic', 'info', '/cmd_hz/odom', '-v'])
+    assert '/cmd_hz/odom [nav_msgs/msg/Odometry]\n' in listed.stdout, listed.stdout
+    assert '/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]\n' in listed.stdout
+    lines = info.stdout.splitlines()
+    assert lines[:2] == ['Type: nav_msgs/msg/Odometry', 'Publisher count: 1'], info.stdout
     assert re.fullmatch(r'Subscription count: [1-9]', lines[2])
-    out = cli('topic', 'info', '/cmd_hz/odom', '-v')
-    publisher = out.stdout.split('\n\n')[2]
+    publisher = verbose.stdout.split('\n\n')[2]
     assert publisher.startswith('Node name: sim\nNode namespace: /cmd_hz\n'
-                                'Topic type: nav_msgs/msg/Odometry\n'), out.stdout
+                                'Topic type: nav_msgs/msg/Odometry\n'), verbose.stdout
     assert 'Endpoint type: PUBLISHER\n' in publisher
     assert '  Reliability: RELIABLE\n' in publisher
