@@ -30,7 +30,7 @@ import time
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from kin_ros.dds_env import local_ros_environment  # noqa: E402
+from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E402
 from kin_ros.process_group import stop_process_group  # noqa: E402
 
 TOPIC = '/bench/cmd_odom'
@@ -177,7 +177,7 @@ def run() -> dict:
 
 
 def main() -> int:
-    local_ros_environment(domain_range=(215, 232))
+    local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
     r = run()
     total = FAST + SLOW + 1
     published_rate = FAST / r['fast_seconds']

@@ -19,6 +19,9 @@ from kin_ros.commands.common import BwWindow, CommandError, HzWindow, add_qos_ar
 
 __all__ = ['add_topic_parser']
 
+#: How long echo waits for a publisher to be discovered before it chooses its QoS (s).
+PUBLISHER_WAIT = 2.0
+
 
 def _positive_float(text: str) -> float:
     try:
@@ -110,14 +113,17 @@ def _message_class_for(cli: Any, ns: argparse.Namespace, topic_arg: str,
     if type_arg:
         cls = get_message_class(type_arg)
         name = cli.expand_topic(topic_arg)
-        # Give discovery a moment so that the QoS can match the publishers (if any yet).
-        cli.wait_for(lambda: bool(cli.node.get_publishers_info_by_topic(name)), ns.spin_time)
-        return name, cls
-    name, types = cli.require_topic(topic_arg)
-    if len(types) > 1:
-        raise CommandError(f"Cannot echo topic '{name}', as it contains more than one type: "
-                           f"[{', '.join(types)}]; give the type")
-    return name, get_message_class(types[0])
+    else:
+        name, types = cli.require_topic(topic_arg)
+        if len(types) > 1:
+            raise CommandError(f"Cannot echo topic '{name}', as it contains more than one "
+                               f"type: [{', '.join(types)}]; give the type")
+        cls = get_message_class(types[0])
+    # The QoS adapts to the publishers (a latched topic needs transient local): give their
+    # discovery a moment if none is known yet (the topic may be there by a subscriber).
+    cli.wait_for(lambda: cli.node.count_publishers(name) > 0,
+                 min(PUBLISHER_WAIT, ns.timeout or PUBLISHER_WAIT))
+    return name, cls
 
 
 class _Echo:
