@@ -94,6 +94,7 @@ class ExportReport:
 
     output: Path
     messages: dict[str, int] = field(default_factory=dict)
+    skipped: int = 0   # transforms whose bytes do not decode (damaged), not written
 
 
 def export_tf2(src: str | os.PathLike, dst: str | os.PathLike, *,
@@ -117,7 +118,11 @@ def export_tf2(src: str | os.PathLike, dst: str | os.PathLike, *,
                 writer.add_topic(out, TF_MESSAGE,
                                  [TF_STATIC_PROFILE if static else TF_PROFILE],
                                  tf_schema.type_hash)
-                msg = deserialize_message(data, TransformStamped)
+                try:
+                    msg = deserialize_message(data, TransformStamped)
+                except Exception:  # noqa: BLE001 - damaged bytes (a file without chunk CRCs)
+                    report.skipped += 1
+                    continue
                 if static:
                     statics[msg.child_frame_id] = msg
                     encoded = encode_tf_message(statics.values())
@@ -140,6 +145,12 @@ def _copy(writer: BagWriter, topic: str, channel, schema) -> None:
         profiles = parse_qos_profiles(channel.metadata.get('offered_qos_profiles'))
     except ValueError:
         profiles = []
+    if schema is None:   # a channel without a schema: copied as it is
+        writer.add_topic(topic, 'unknown', profiles, channel.metadata.get('topic_type_hash'),
+                         schema_name='unknown', schema_encoding='', schema_data=b'',
+                         message_encoding=channel.message_encoding,
+                         metadata=dict(channel.metadata))
+        return
     writer.add_topic(topic, schema.name, profiles, channel.metadata.get('topic_type_hash'),
                      schema_name=schema.name, schema_encoding=schema.encoding,
                      schema_data=schema.data, message_encoding=channel.message_encoding,

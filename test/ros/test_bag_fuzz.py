@@ -3,9 +3,9 @@
 One recording (12 chunks of 20 messages on /odom and /kin/tf, chunk CRCs as kin_ros writes
 them) is damaged 240 ways: bit flips, zeroed ranges, a range deleted (spliced out), a range
 overwritten by bytes from elsewhere in the file, truncation at any byte. Every public reader
-entry point (``summary``, ``read_messages`` decoded and raw, ``buffer_from_bag``, ``kin_ros bag
-info``, ``bag recover``) must succeed or raise one-line ``BagError``, each case within a
-timeout. What is read is checked against the undamaged file: every message read is one of the
+entry point (``summary``, ``read_messages`` decoded and raw, ``buffer_from_bag``,
+``trajectory``, ``kin_ros bag info``, ``export_tf2``, ``bag recover``) must succeed or raise
+one-line ``BagError``, each case within a timeout. What is read is checked against the undamaged file: every message read is one of the
 recording's (topic, log time, bytes), and every message of a chunk the damage did not touch is
 read (when its channel is still defined somewhere intact and the header survived).
 ``recover`` writes every message the reader salvaged, and its output reads without a warning.
@@ -24,7 +24,16 @@ from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import serialize_message
 
-from kin_ros.bag import BagError, BagWarning, BagWriter, buffer_from_bag, read_messages, summary
+from kin_ros.bag import (
+    BagError,
+    BagWarning,
+    BagWriter,
+    buffer_from_bag,
+    read_messages,
+    summary,
+    trajectory,
+)
+from kin_ros.bag.export_tf2 import export_tf2
 from kin_ros.bag.mcapfile import Channel, McapFile, Message
 from kin_ros.bag.recover import recover
 from kin_ros.cli import format_info
@@ -170,12 +179,15 @@ def test_damaged_recordings_give_intact_messages_or_one_bag_error(original, tmp_
                     warnings.simplefilter('ignore', BagWarning)
                     outcomes = {}
                     fixed = tmp_path / f'fixed{case}.mcap'
+                    exported = tmp_path / f'tf2_{case}.mcap'
                     for name, call, arg in (
                             ('summary', summary, path),
                             ('raw', lambda p: list(read_messages(p, raw=True)), path),
                             ('decoded', lambda p: list(read_messages(p)), path),
                             ('buffer', buffer_from_bag, path),
                             ('info', format_info, str(path)),
+                            ('trajectory', lambda p: trajectory(p, '/odom'), path),
+                            ('export', lambda p, out=exported: export_tf2(p, out), path),
                             ('recover', lambda p, out=fixed: recover(p, out), path)):
                         try:
                             outcomes[name] = call(arg)
@@ -213,6 +225,7 @@ def test_damaged_recordings_give_intact_messages_or_one_bag_error(original, tmp_
             stats['lost'] += sum(original['all'].values()) - len(raw)
             path.unlink()
             (tmp_path / f'fixed{case}.mcap').unlink()
+            exported.unlink(missing_ok=True)
     finally:
         signal.signal(signal.SIGALRM, old)
     # The damages are varied enough to mean something: every kind ran, some files lost nothing.
