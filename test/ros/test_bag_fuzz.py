@@ -5,11 +5,12 @@ them) is damaged 240 ways: bit flips, zeroed ranges, a range deleted (spliced ou
 overwritten by bytes from elsewhere in the file, truncation at any byte. Every public reader
 entry point (``summary``, ``read_messages`` decoded and raw, ``buffer_from_bag``,
 ``trajectory``, ``kin_ros bag info``, ``export_tf2``, ``bag recover``) must succeed or raise
-one-line ``BagError``, each case within a timeout. What is read is checked against the undamaged file: every message read is one of the
-recording's (topic, log time, bytes), and every message of a chunk the damage did not touch is
-read (when its channel is still defined somewhere intact and the header survived).
-``recover`` writes every message the reader salvaged, and its output reads without a warning.
-rclpy is needed only to decode (no DDS traffic).
+one-line ``BagError``, each case within a timeout. What is read is checked against the
+undamaged file: every message read is one of the recording's (topic, log time, bytes), and
+every message of a chunk the damage did not touch is read (when its channel is still defined
+somewhere intact and the header survived). ``recover`` writes every message the reader
+salvaged, and its output reads without a warning. rclpy is needed only to decode (no DDS
+traffic).
 """
 
 from __future__ import annotations
