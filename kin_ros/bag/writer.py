@@ -32,6 +32,7 @@ from kin_ros.bag.qos_yaml import dump_qos_profiles
 from kin_ros.bag.schema import MESSAGE_ENCODING, PROFILE, schema_for
 
 LIBRARY = 'kin_ros mcap writer (rosbag2 Jazzy layout)'
+_TIME_MAX = 2**63 - 1
 _COMPRESSION = {'zstd': CompressionType.ZSTD, 'none': CompressionType.NONE,
                 '': CompressionType.NONE}
 
@@ -244,14 +245,15 @@ class BagWriter:
         self._schema_ids = {}
         for channel in self._channels.values():
             self._register(channel)
-        # As rosbag2's SequentialWriter does (update_metadata on open, split and close): a file
-        # cut short by SIGKILL still carries the recording's metadata.
-        self._write_metadata_record()
+        # As rosbag2 does (a Jazzy file's first `rosbag2` record follows its header: message
+        # count 0, no topics yet), and again at close: a file cut short by SIGKILL still carries
+        # the recording's metadata.
+        self._write_metadata_record(opening=True)
         self._writer.flush()
 
-    def _write_metadata_record(self) -> None:
+    def _write_metadata_record(self, opening: bool = False) -> None:
         self._writer.add_metadata('rosbag2', {
-            'serialized_metadata': bag_metadata.serialized_metadata(self._metadata())})
+            'serialized_metadata': bag_metadata.serialized_metadata(self._metadata(opening))})
 
     def _finish_file(self) -> None:
         self._write_metadata_record()
@@ -271,10 +273,14 @@ class BagWriter:
         self._open_file(path)
         self._write_metadata_yaml()
 
-    def _metadata(self) -> dict[str, Any]:
+    def _metadata(self, opening: bool = False) -> dict[str, Any]:
         files = []
         for f in self._files:
             start = f.start_ns or 0
+            if opening and not f.messages:
+                # rosbag2's record at open: a file without messages yet starts at
+                # time_point::max (9223372036854775807), duration 0.
+                start = _TIME_MAX
             files.append({'path': f.path.name, 'starting_time_ns': start,
                           'duration_ns': (f.end_ns or start) - start,
                           'message_count': f.messages})

@@ -35,6 +35,7 @@ from kin_ros.bag.qos_yaml import (
     replay_profile,
 )
 from kin_ros.bag.schema import compute_type_hash, message_definition, schema_for, type_hash
+from kin_ros.bag.writer import LIBRARY
 
 SHARE = Path(sys.prefix) / 'share'
 DELIM = '\n' + '=' * 80 + '\n'
@@ -183,6 +184,12 @@ def test_directory_layout_metadata_and_independent_readers(tmp_path, compression
         opened = yaml.safe_load(records[0].metadata['serialized_metadata'])
         assert opened['message_count'] == 0 and opened['topics_with_message_count'] == []
         assert opened['relative_file_paths'] == ['run1_0.mcap']
+        # As a Jazzy file shows it (`mcap list metadata`): right after the header, starting
+        # at time_point::max with duration 0 while nothing is recorded yet.
+        assert opened['starting_time'] == {'nanoseconds_since_epoch': 2**63 - 1}
+        assert opened['duration'] == {'nanoseconds': 0}
+        header_end = 8 + 9 + 4 + len('ros2') + 4 + len(LIBRARY)
+        assert min(i.offset for i in s.metadata_indexes) == header_end
         assert yaml.safe_load(records[-1].metadata['serialized_metadata']) == meta
         # mcap_ros2's decoder (an independent CDR reader using our schema text) decodes all.
         decoded = [(c.topic, m.log_time, m.publish_time, d) for _, c, m, d in

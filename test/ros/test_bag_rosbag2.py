@@ -9,7 +9,10 @@ The generators below write what rosbag2 writes, from its sources:
   ``compression = None``; one schema per type named as the topic type, ``schema.encoding`` =
   the definition's encoding; channel ``messageEncoding`` = the serialization format (``cdr``),
   metadata ``offered_qos_profiles`` (YAML text) and ``topic_type_hash``; ``sequence = 0`` and
-  ``publishTime = logTime``; a ``rosbag2`` metadata record.
+  ``publishTime = logTime``; a ``rosbag2`` metadata record (``serialized_metadata``) right
+  after the header when the file is opened (message count 0, starting time
+  ``time_point::max``), and one more at close: what ``mcap list metadata`` shows of a file
+  recorded by a recent rosbag2 (two metadata records, the first at offset 42).
 - rosbag2_cpp ``local_message_definition_source.cpp`` (``get_full_text``): a ``/srv/`` type
   (``pkg/srv/Name_Event``) gets ``delimiter(SRV: pkg/srv/Name)`` + the ``.srv`` file + its
   dependencies as ``'\n' + delimiter(MSG: dep) + text``; encoding ``unknown`` (as the issue
@@ -82,6 +85,10 @@ def write_rosbag2_file(path: Path, topics: list[dict], messages: list[tuple[str,
     with open(path, 'wb') as f:
         w = Writer(f, compression=CompressionType.NONE, enable_crcs=False)
         w.start(profile='ros2', library='libmcap 1.4.0')
+        opened = build(files=[{'path': path.name, 'starting_time_ns': 2**63 - 1,
+                               'duration_ns': 0, 'message_count': 0}], topics=[],
+                       ros_distro=ros_distro)
+        w.add_metadata('rosbag2', {'serialized_metadata': serialized_metadata(opened)})
         ids = {}
         schema_ids = {}
         for t in topics:
@@ -97,9 +104,9 @@ def write_rosbag2_file(path: Path, topics: list[dict], messages: list[tuple[str,
                               'offered_qos_profiles': QOS, 'type_description_hash': '',
                               'message_count': sum(1 for m in messages if m[0] == t['name'])}
                              for t in topics], ros_distro=ros_distro)
-        w.add_metadata('rosbag2', {'serialized_metadata': serialized_metadata(meta)})
         for topic, t, data in messages:
             w.add_message(ids[topic], t, data, t, 0)
+        w.add_metadata('rosbag2', {'serialized_metadata': serialized_metadata(meta)})
         w.finish()
 
 
@@ -161,6 +168,8 @@ def test_service_events_decode_from_the_srv_text_or_the_installed_type(service_b
     text = format_info(str(service_bag))
     assert 'Topic: chatter | Type: std_msgs/msg/String | Count: 1' in text
     assert 'Serialization Format: cdr' in text
+    assert 'ROS Distro:        jazzy' in text   # from the last rosbag2 record (at close)
+    assert info.metadata['message_count'] == 4
 
 
 def test_idl_empty_and_custom_schemas_and_one_undecodable_channel(tmp_path):
