@@ -155,6 +155,8 @@ def run() -> dict:
         while line and line.strip() != 'matched':
             line = pub.stdout.readline()
         time.sleep(1.0)
+        consumers = (('echo', echo), ('hz', hz), ('floor', floor))
+        cpu0 = {name: _cpu_seconds(p.pid) for name, p in consumers}
         pub.stdin.write('go\n')
         pub.stdin.flush()
         fast_line = pub.stdout.readline().split()
@@ -162,8 +164,7 @@ def run() -> dict:
         fast_seconds, fast_end_ns = float(fast_line[1]), int(fast_line[2])
         done_ns = int(done_line[1])
         time.sleep(2.0)   # let every consumer drain
-        cpu = {name: _cpu_seconds(p.pid) for name, p in (('echo', echo), ('hz', hz),
-                                                          ('floor', floor))}
+        cpu = {name: _cpu_seconds(p.pid) - cpu0[name] for name, p in consumers}
         floor.stdin.write('stop\n')
         floor.stdin.flush()
         floor_times = json.loads(floor.stdout.readline())
@@ -192,27 +193,34 @@ def main() -> int:
             return 'n/a'
         return f'{(len(fast) - 1) / ((fast[-1] - fast[0]) * 1e-9):.0f}'
 
-    rows.append(f'| `kin_ros topic echo` (YAML to a pipe) | {len(r["echo"])}/{total} '
-                f'| {fast_rate(r["echo"])} | {lag_ms(r["echo"])} | {r["cpu"]["echo"]:.2f} |')
+    def cpu(name: str, received: int) -> str:
+        per = f'{r["cpu"][name] / received * 1e3:.2f}' if received else 'n/a'
+        return f'{r["cpu"][name]:.2f} | {per}'
+
+    echo_n, floor_n = len(r['echo']), len(r['floor'])
+    rows.append(f'| `kin_ros topic echo` (YAML to a pipe) | {echo_n}/{total} '
+                f'| {fast_rate(r["echo"])} | {lag_ms(r["echo"])} | {cpu("echo", echo_n)} |')
     if r['hz']:
         during = [float(rate) for rate, window in r['hz'] if int(window) < FAST - 100]
-        window = int(r['hz'][-1][1])
+        seen = int(r['hz'][-1][1]) + 1
         shown = f'{max(during):.0f} (printed)' if during else 'n/a'
-        rows.append(f'| `kin_ros topic hz` | {window + 1}/{total} | {shown} | '
-                    f'| {r["cpu"]["hz"]:.2f} |')
+        rows.append(f'| `kin_ros topic hz` | {seen}/{total} | {shown} | '
+                    f'| {cpu("hz", seen)} |')
     else:
-        rows.append(f'| `kin_ros topic hz` | no report | | | {r["cpu"]["hz"]:.2f} |')
-    rows.append(f'| bare rclpy subscriber (floor, same QoS as echo) | {len(r["floor"])}/{total} '
-                f'| {fast_rate(r["floor"])} | {lag_ms(r["floor"])} | {r["cpu"]["floor"]:.2f} |')
+        rows.append(f'| `kin_ros topic hz` | no report | | | {cpu("hz", 0)} |')
+    rows.append(f'| bare rclpy subscriber (floor, same QoS as echo) | {floor_n}/{total} '
+                f'| {fast_rate(r["floor"])} | {lag_ms(r["floor"])} | {cpu("floor", floor_n)} |')
     print('## Commands\n')
     print(f'One publisher process sends `nav_msgs/Odometry` at {RATE:.0f} msg/s '
           f'({FAST} messages, sent in {r["fast_seconds"]:.2f} s = {published_rate:.0f} msg/s), '
           f'then {SLOW + 1} slower ones; `kin_ros topic echo`, `kin_ros topic hz` and a '
           'bare rclpy subscriber listen at the same time. Received counts against the '
-          "publisher's; lag = last output after the publisher's last message.\n")
+          "publisher's; lag = last output after the publisher's last message. Under 1 ms of "
+          'CPU per message a consumer keeps up with 1 kHz on a core of its own; on a loaded '
+          "machine the keep-last 5 queues of ros2cli's QoS overflow while it waits for one.\n")
     print('| consumer | messages received / published | rate seen during the 1 kHz phase '
-          '(msg/s) | lag (ms) | CPU (s) |')
-    print('|---|---|---|---|---|')
+          '(msg/s) | lag (ms) | CPU during the run (s) | CPU per message (ms) |')
+    print('|---|---|---|---|---|---|')
     for row in rows:
         print(row)
     print()
