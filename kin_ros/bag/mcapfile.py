@@ -427,8 +427,8 @@ class McapFile:
             if MAGIC.startswith(head[:len(MAGIC)]) and size < len(MAGIC):
                 raise self.error(0, 'file ends inside the MCAP magic: nothing was recorded',
                                  False)
-            raise BagError('not an MCAP file (bad magic bytes): pass a .mcap file or a rosbag2 '
-                           'directory recorded with storage mcap', self.path)
+            raise self.error(0, 'not an MCAP file (bad magic bytes): pass a .mcap file or a '
+                             'rosbag2 directory recorded with storage mcap', False)
         pos = len(MAGIC)
         if pos + _HEAD.size > size:
             raise self.error(pos, 'file ends inside its header: nothing was recorded (the '

@@ -125,9 +125,9 @@ class _File:
         self.mf = McapFile(path)
         try:
             if self.mf.header.profile != PROFILE:
-                raise BagError(f'MCAP profile is {self.mf.header.profile!r}, not {PROFILE!r}: '
-                               f'not a ROS 2 recording (record it with mcap_record or ros2 bag '
-                               f'record -s mcap)', path)
+                raise self.mf.error(8, f'MCAP profile is {self.mf.header.profile!r}, not '
+                                    f'{PROFILE!r}: not a ROS 2 recording (record it with '
+                                    f'mcap_record or ros2 bag record -s mcap)', False)
             self.layout: Layout = self.mf.layout()
         except BaseException:
             self.mf.close()
