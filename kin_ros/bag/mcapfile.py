@@ -128,12 +128,16 @@ class _Cursor:
 
 @dataclass
 class Header:
+    """The header record: profile (``ros2`` for ROS 2) and writing library."""
+
     profile: str
     library: str
 
 
 @dataclass
 class Schema:
+    """A schema record: id, type name, encoding (``ros2msg`` ...), definition bytes."""
+
     id: int
     name: str
     encoding: str
@@ -142,6 +146,8 @@ class Schema:
 
 @dataclass
 class Channel:
+    """A channel record: id, schema id (0: none), topic, message encoding, metadata."""
+
     id: int
     schema_id: int
     topic: str
@@ -151,6 +157,8 @@ class Channel:
 
 @dataclass
 class Message:
+    """A message record: channel id, sequence, log and publish times (ns), CDR bytes."""
+
     channel_id: int
     sequence: int
     log_time: int
@@ -160,6 +168,8 @@ class Message:
 
 @dataclass
 class ChunkIndex:
+    """A chunk index record (summary): times (ns), offset and length of the chunk."""
+
     start_ns: int
     end_ns: int
     offset: int
@@ -173,6 +183,8 @@ class ChunkIndex:
 
 @dataclass
 class Statistics:
+    """The statistics record (summary): counts and the message time range (ns)."""
+
     message_count: int
     chunk_count: int
     start_ns: int
@@ -182,6 +194,8 @@ class Statistics:
 
 @dataclass
 class Metadata:
+    """A metadata record: name (``rosbag2``) and string key-value pairs."""
+
     name: str
     metadata: dict[str, str]
 
