@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import importlib
 import re
+import sys
 from typing import Any, Callable
 
 from kin_ros.bag.mcapfile import Channel, Schema
@@ -47,6 +48,8 @@ def message_class(type_name: str):
     """Return the installed Python class of ``pkg/msg/Type`` (or ``pkg/srv/Name_Event``)."""
     try:
         package, namespace, name = split_type_name(type_name)
+        if package in sys.stdlib_module_names or namespace not in ('msg', 'srv', 'action'):
+            return None   # a name read from a file never imports a standard module
         module = importlib.import_module(f'{package}.{namespace}')
     except Exception:  # noqa: BLE001 - BagError, ImportError, broken packages
         return None
