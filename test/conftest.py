@@ -7,6 +7,7 @@ never share a domain). Subprocesses that tests start inherit both through ``os.e
 
 import os
 from pathlib import Path
+import signal
 import sys
 
 import pytest
@@ -18,6 +19,11 @@ from procs import Spawner, executable, stop_process  # noqa: F401 - re-exported
 REPO = Path(__file__).resolve().parent.parent
 local_ros_environment(domain_range=TEST_DOMAIN_IDS)
 os.environ['PYTHONUNBUFFERED'] = '1'
+# Started from a shell's background job (`make test &`, nohup) the session inherits SIGINT
+# ignored, and so would every process it starts: then the Ctrl-C the tests send is lost and
+# the children are killed instead. Processes the tests start get the default action back.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 if os.environ.get('KIN_ROS_BLOCK_RCLPY') == '1':
     # The pure core must import without ROS: make every ROS import fail loudly.

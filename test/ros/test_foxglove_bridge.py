@@ -269,7 +269,12 @@ def test_real_simulator_driven_by_cmd_vel(spawn, probe):
         assert wait_for(lambda: len(moving()) >= 20, timeout=30.0), \
             spawn.output(sim) + spawn.output(bridge)
         over_ws = {stamp_key(m.header.stamp): m for m in moving()}
-        over_dds = {stamp_key(m.header.stamp): m for m in direct}
+        # The probe is another subscriber of the same odometry: it may not yet have what the
+        # bridge forwarded (run 1 of test-repeat had 9 in common). Wait for the newest.
+        newest = max(over_ws)
+        assert wait_for(lambda: any(stamp_key(m.header.stamp) == newest
+                                    for m in reversed(list(direct))), timeout=30.0)
+        over_dds = {stamp_key(m.header.stamp): m for m in list(direct)}
         common = sorted(set(over_ws) & set(over_dds))
         assert len(common) >= 10
         for key in common:

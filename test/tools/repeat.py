@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         '%Y%m%dT%H%M%SZ', time.gmtime())
     log_dir.mkdir(parents=True, exist_ok=True)
     loaded = loaded_runs(args.runs, args.load)
+    # Started in the background (nohup, `&`) it inherits SIGINT ignored; its runs must not.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _terminate)
     signal.signal(signal.SIGHUP, _terminate)
     print(f'test-repeat: {args.runs} runs of pytest {" ".join(args.tests)}, '
