@@ -167,18 +167,23 @@ def fleet_rows() -> list[list[str]]:
 def _child_stamps(*topics: str) -> None:
     """Record (topic index, header stamp ns) of Odometry ``topics`` until stdin closes.
 
-    Prints 'ready' once every topic has delivered, then the JSON list of records.
+    Prints 'ready' once every topic has delivered, then the JSON list of records; a message
+    the middleware reports lost (this recorder fell behind) is a record (-1 - index, wall ns).
     """
     from nav_msgs.msg import Odometry
     import rclpy
+    from rclpy.event_handler import SubscriptionEventCallbacks
     rclpy.init()
     node = rclpy.create_node('bench_stamps')
     records: list[tuple[int, int]] = []
     for k, topic in enumerate(topics):
+        lost = SubscriptionEventCallbacks(
+            message_lost=lambda info, k=k: records.append((-1 - k, time.time_ns())))
         node.create_subscription(
             Odometry, topic,
             lambda m, k=k: records.append(
-                (k, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), 1000)
+                (k, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), 1000,
+            event_callbacks=lost)
     while len({k for k, _ in records}) < len(topics):
         rclpy.spin_once(node, timeout_sec=0.1)
     print('ready', flush=True)
@@ -322,12 +327,17 @@ def interleaved(rate: float, flood: bool, runs: int) -> dict:
             _pause(proc, False)
         for proc in [p for p in (flooder, rec, sim, floor) if p is not None]:
             stop_process_group(proc)
+    # A window counts when the recorder saw it whole: no message reported lost until 1 s after
+    # it, and at least half the periods (else the recorder, not the node, was starved).
     errors: list[list[float]] = [[], []]
     for who, t0, t1 in windows:
         stamps = sorted(t for k, t in records if k == who and t0 <= t <= t1)
-        errors[who].append(period_p99_error(stamps, rate))
-    ratios = [a / b if b > 0 else math.inf for a, b in zip(*errors)]
-    return {'sim': errors[0], 'floor': errors[1], 'ratios': ratios, 'flood': flood_rate}
+        lost = any(k == -1 - who and t0 <= t <= t1 + 1_000_000_000 for k, t in records)
+        whole = not lost and len(stamps) >= 0.5 * (t1 - t0) * 1e-9 * rate
+        errors[who].append(period_p99_error(stamps, rate) if whole else math.nan)
+    ratios = [a / b for a, b in zip(*errors) if a == a and b == b and b > 0]
+    return {'sim': [e for e in errors[0] if e == e], 'floor': [e for e in errors[1] if e == e],
+            'ratios': ratios, 'flood': flood_rate, 'runs': runs}
 
 
 def timing_rows(runs: int) -> list[list[str]]:
@@ -337,8 +347,9 @@ def timing_rows(runs: int) -> list[list[str]]:
     for flood, rates in ((False, QUIET_RATES), (True, FLOOD_RATES)):
         for rate in rates:
             got = interleaved(rate, flood, runs)
-            if not got:
-                rows.append([f'p99 period error @ {rate} Hz', 'no data', '-', '-', '-'])
+            if not got or not got['ratios']:
+                rows.append([f'p99 period error @ {rate} Hz' + (' (flood)' if flood else ''),
+                             'no data', '-', '-', '-'])
                 continue
             sim, floor = float(np.median(got['sim'])), float(np.median(got['floor']))
             ratio = float(np.median(got['ratios']))
@@ -348,8 +359,8 @@ def timing_rows(runs: int) -> list[list[str]]:
             where = (f' under a cmd_vel flood ({got["flood"]:.0f} msg/s)' if flood else '')
             peer = ('rclpy timer node with a cmd_vel callback, same flood' if flood
                     else 'rclpy timer node')
-            rows.append([f'p99 period error @ {rate} Hz{where}, median of {runs} '
-                         'interleaved runs', f'{sim * 100:.1f} %',
+            rows.append([f'p99 period error @ {rate} Hz{where}, median of '
+                         f'{len(got["ratios"])} interleaved runs', f'{sim * 100:.1f} %',
                          f'{peer}: {floor * 100:.1f} %',
                          f'{ratio:.2f} (runs {min(got["ratios"]):.2f}..'
                          f'{max(got["ratios"]):.2f})', '<= 1.5'])
