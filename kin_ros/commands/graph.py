@@ -113,22 +113,28 @@ class CliNode:
     def settle(self, limit: float = 3.0) -> None:
         """Spin until discovery looks done.
 
-        That is ``--spin-time`` (at least ``MIN_DISCOVERY``) from start-up, then until another
-        node has been seen and the graph has not changed for ``SETTLE_TIME``, at most ``limit``
-        seconds more (an empty graph waits the whole ``limit``).
+        That is at least ``--spin-time`` (and ``MIN_DISCOVERY``) from start-up, and until
+        another node has been seen and the graph has not changed for ``SETTLE_TIME``, or for
+        as long as that first other node took to appear if longer (a loaded machine discovers
+        slowly); at most ``limit`` seconds after the minimum (an empty graph waits it all).
         """
         wait = max(self.spin_time, MIN_DISCOVERY)
-        self.spin_for(max(0.0, self._started + wait - time.monotonic()))
-        deadline = time.monotonic() + limit
+        deadline = self._started + wait + limit
         last = self._snapshot()
         stable_since = time.monotonic()
+        first_seen = 0.0 if len(last[0]) > 1 else None
         while time.monotonic() < deadline:
-            if len(last[0]) > 1 and time.monotonic() - stable_since >= SETTLE_TIME:
-                return
+            now_t = time.monotonic()
+            if first_seen is not None and now_t - self._started >= wait:
+                quiet = min(2.0, max(SETTLE_TIME, first_seen))
+                if now_t - stable_since >= quiet:
+                    return
             self.spin_for(0.05)
             now = self._snapshot()
             if now != last:
                 last, stable_since = now, time.monotonic()
+                if first_seen is None and len(now[0]) > 1:
+                    first_seen = stable_since - self._started
 
     def wait_for(self, present: Callable[[], bool], timeout: float = GRAPH_TIMEOUT) -> bool:
         """Spin until ``present()`` (something named appeared) or ``timeout``; return it."""

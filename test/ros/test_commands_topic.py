@@ -162,11 +162,11 @@ def test_hz_bw_list_and_info(spawn, probe):
     start_sim(spawn, 'cmd_hz', 'publish_rate:=50.0')
     odoms = probe.collect(Odometry, '/cmd_hz/odom', depth=10000)
     assert wait_for(lambda: odoms, 30.0)
-    hz = spawn([executable('kin_ros'), 'topic', 'hz', '/cmd_hz/odom', '--window', '150'],
-               name='hz')
+    hz = spawn([executable('kin_ros'), 'topic', 'hz', '/cmd_hz/odom'], name='hz')
     bw = spawn([executable('kin_ros'), 'topic', 'bw', '/cmd_hz/odom'], name='bw')
 
-    # Note the publisher's latest message the moment a report with a full window appears.
+    # Note the publisher's latest message the moment a report over 200+ intervals appears:
+    # the publisher's own rate over as many intervals ending there is what hz must show.
     seen = 0
     report = None
     deadline = time.monotonic() + 90.0
@@ -174,13 +174,13 @@ def test_hz_bw_list_and_info(spawn, probe):
         lines = HZ_LINE.findall(spawn.output(hz))
         if len(lines) > seen:
             seen = len(lines)
-            if int(lines[-1][1]) == 150:
-                report = (float(lines[-1][0]), len(odoms) - 1)
+            if int(lines[-1][1]) >= 200:
+                report = (float(lines[-1][0]), int(lines[-1][1]), len(odoms) - 1)
         time.sleep(0.01)
     assert report is not None, spawn.output(hz)
-    rate, last = report
+    rate, n, last = report
     stamps = [stamp_ns(m) for m in odoms]
-    publisher_rate = 150 / ((stamps[last] - stamps[last - 150]) * 1e-9)
+    publisher_rate = n / ((stamps[last] - stamps[last - n]) * 1e-9)
     assert abs(rate - publisher_rate) < 0.05 * publisher_rate, (rate, publisher_rate)
     assert spawn.stop(hz, signal.SIGINT) == 2
 
@@ -198,9 +198,14 @@ def test_hz_bw_list_and_info(spawn, probe):
                                     ['topic', 'info', '/cmd_hz/odom', '-v'])
     assert '/cmd_hz/odom [nav_msgs/msg/Odometry]\n' in listed.stdout, listed.stdout
     assert '/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]\n' in listed.stdout
-    lines = info.stdout.splitlines()
-    assert lines[:2] == ['Type: nav_msgs/msg/Odometry', 'Publisher count: 1'], info.stdout
-    assert re.fullmatch(r'Subscription count: [1-9]', lines[2])
+    # Subscribed: the probe and bw. Without a daemon a command sees what it discovered in
+    # its own second or two, and a loaded machine may not have shown it everything yet.
+    for _ in range(4):
+        if info.stdout.splitlines()[2:3] == ['Subscription count: 2']:
+            break
+        info = cli('topic', 'info', '/cmd_hz/odom')
+    assert info.stdout == ('Type: nav_msgs/msg/Odometry\nPublisher count: 1\n'
+                           'Subscription count: 2\n'), info.stdout
     publisher = verbose.stdout.split('\n\n')[2]
     assert publisher.startswith('Node name: sim\nNode namespace: /cmd_hz\n'
                                 'Topic type: nav_msgs/msg/Odometry\n'), verbose.stdout
