@@ -126,6 +126,24 @@ def _message_class_for(cli: Any, ns: argparse.Namespace, topic_arg: str,
     return name, cls
 
 
+def _message_filter(expr: str | None):
+    """Return ros2cli's ``--filter``: a Python expression of ``m`` (the message), or None."""
+    if not expr:
+        return None
+    try:
+        code = compile(expr, '--filter', 'eval')
+    except SyntaxError as err:
+        raise CommandError(f'--filter {expr!r} is not a Python expression: {err.msg}') from None
+
+    def keep(m: Any) -> bool:
+        try:
+            return bool(eval(code, {}, {'m': m}))  # noqa: S307 - ros2cli's --filter
+        except Exception as err:  # noqa: BLE001 - the user's expression
+            raise CommandError(f'--filter {expr!r} failed: {type(err).__name__}: '
+                               f'{err}') from None
+    return keep
+
+
 class _Echo:
     """The subscription callback of ``echo``: select, filter, format and print a message."""
 
@@ -146,14 +164,7 @@ class _Echo:
         self.limit = None if ns.full_length else (ns.truncate_length
                                                   if ns.truncate_length is not None
                                                   else DEFAULT_TRUNCATE_LENGTH)
-        self.filter = None
-        if ns.filter_expr:
-            try:
-                code = compile(ns.filter_expr, '--filter', 'eval')
-            except SyntaxError as err:
-                raise CommandError(f'--filter {ns.filter_expr!r} is not a Python expression: '
-                                   f'{err.msg}') from None
-            self.filter = lambda m: eval(code, {}, {'m': m})  # noqa: S307 - ros2cli's --filter
+        self.filter = _message_filter(ns.filter_expr)
         self.count = 0
         self.error: Exception | None = None
 
@@ -168,14 +179,8 @@ class _Echo:
     def _print(self, msg: Any, info: Any) -> None:
         ns = self.ns
         sub = msg if self.field is None or ns.raw else self.select(msg, self.field)
-        if self.filter is not None:
-            try:
-                keep = self.filter(sub)
-            except Exception as err:  # noqa: BLE001 - the user's expression
-                raise CommandError(f'--filter {ns.filter_expr!r} failed: '
-                                   f'{type(err).__name__}: {err}') from None
-            if not keep:
-                return
+        if self.filter is not None and not self.filter(sub):
+            return
         self.count += 1
         if not hasattr(sub, '__slots__'):   # a raw buffer or a selected scalar / array
             if ns.include_message_info:
@@ -245,13 +250,13 @@ def _cmd_hz(ns: argparse.Namespace) -> int:
         # ROS time unless --wall-time; the same clock as the middleware's receive stamps
         # unless the node uses sim time, and those stay exact when a backlog is drained.
         stamp = (lambda info: now()) if ns.use_wtime else (lambda info: received_ns(info, now))
-        code = compile(ns.filter_expr, '--filter', 'eval') if ns.filter_expr else None
+        keep = _message_filter(ns.filter_expr)
 
         def on_msg(msg: Any, info: Any) -> None:
-            if code is None or eval(code, {}, {'m': msg}):  # noqa: S307 - ros2cli's --filter
+            if keep is None or keep(msg):
                 window.add(stamp(info))
         Drain(on_msg).subscribe(cli.node, cls, name, qos_profile_sensor_data,
-                                raw=code is None)
+                                raw=keep is None)
         while cli.context.ok():
             cli.spin_once(0.1)
             text = window.report()
