@@ -35,14 +35,15 @@ def cli_all(*commands: list[str], timeout: float = 120.0) -> list[subprocess.Com
     procs = [subprocess.Popen([executable('kin_ros'), *args], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for args in commands]
     results = []
-    for args, proc in zip(commands, procs):
-        try:
+    try:
+        for args, proc in zip(commands, procs):
             out, err = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            for p in procs:
-                p.kill()
-            raise
-        results.append(subprocess.CompletedProcess([*args], proc.returncode, out, err))
+            results.append(subprocess.CompletedProcess([*args], proc.returncode, out, err))
+    finally:   # a timeout or an interrupted test leaves none of them running
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     return results
 
 
