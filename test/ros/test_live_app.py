@@ -127,7 +127,12 @@ def test_studio_shows_the_live_robot_through_the_bridge(spawn, probe, page):
     # Studio 1.48 offers only foxglove.websocket.v1; the bridge accepted it.
     assert wait_for(lambda: 'connected (foxglove.websocket.v1)' in spawn.output(bridge),
                     timeout=10.0), spawn.output(bridge)
-    # The topics, with their types (the sidebar lists one per line pair).
+    # The topics, with their types, in the sidebar's Topics tab (Studio switches to its
+    # Problems tab by itself when the player reports one: say which before going back).
+    problems_tab = page.page.locator('[role=tab]', has_text='Problems').first
+    if problems_tab.get_attribute('aria-selected') == 'true':
+        print('Studio showed its Problems tab:', page.text()[:1500])
+        page.page.locator('[role=tab]', has_text='Topics').first.click(timeout=30_000)
     for topic, type_name in ((ODOM_TOPIC, 'nav_msgs/msg/Odometry'),
                              ('/tf', 'tf2_msgs/msg/TFMessage'),
                              ('/tf_static', 'tf2_msgs/msg/TFMessage'),
