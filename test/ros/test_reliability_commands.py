@@ -210,10 +210,13 @@ def test_stamped_and_unstamped_publishers_alternating_on_one_cmd_vel(spawn, prob
 
 
 FLOOD = r"""
-import sys, time, rclpy
+import os, sys, time, rclpy
 from geometry_msgs.msg import Twist
 from rclpy.qos import QoSProfile
 duration, rate, base = float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+# Below the simulator's priority: what is measured is how the simulator copes with the flood
+# it receives, not how much of a loaded machine's CPU the flooding process takes from it.
+os.nice(10)
 rclpy.init()
 node = rclpy.create_node('cmd_flood')
 pub = node.create_publisher(Twist, 'cmd_vel', QoSProfile(depth=10))
