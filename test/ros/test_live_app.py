@@ -10,6 +10,7 @@ The app, React and playwright come from ``make setup-browser`` (``test/browser``
 Chromium or the app the tests skip and say what is missing.
 """
 
+import json
 from pathlib import Path
 import re
 import sys
@@ -30,6 +31,7 @@ MISSING = studio.missing()
 pytestmark = pytest.mark.skipif(MISSING is not None, reason=MISSING or '')
 
 ODOM_TOPIC = '/robot1/odom'
+LAYOUT = studio.DEFAULT_LAYOUT
 TITLES = ('World (3D): robot1 and car1', 'Speed (m/s)', 'Yaw rate (rad/s)')
 #: The frame tree of one diff-drive robot under the static world -> robot1/odom, as the 3D
 #: panel's settings list it (two spaces a level).
@@ -48,9 +50,19 @@ def browser(tmp_path_factory):
 
 
 @pytest.fixture(scope='module')
-def app():
-    """Serve the Studio app on 127.0.0.1 with config/foxglove_layout.json preloaded."""
-    with studio.StudioServer() as server:
+def app(tmp_path_factory):
+    """Serve the Studio app on 127.0.0.1 with config/foxglove_layout.json preloaded.
+
+    ``?layout=/files/plots.json`` seeds the same layout without its 3D and Raw Messages panels.
+    """
+    layout = json.loads(LAYOUT.read_text())
+    layout['configById'] = {k: v for k, v in layout['configById'].items()
+                            if k.startswith('Plot!')}
+    layout['layout'] = {'direction': 'column', 'first': 'Plot!kin_ros_speed',
+                        'second': 'Plot!kin_ros_yaw_rate'}
+    plots = tmp_path_factory.mktemp('layouts') / 'plots.json'
+    plots.write_text(json.dumps(layout))
+    with studio.StudioServer(files={'plots.json': plots}) as server:
         yield server
 
 
@@ -120,7 +132,8 @@ def test_studio_shows_the_live_robot_through_the_bridge(spawn, probe, page):
                           'foxglove_bridge.yaml')
     assert wait_for(lambda: len(direct) >= 10, timeout=30.0), 'no odometry from the simulator'
 
-    page.open(f'ds=foxglove-websocket&ds.url=ws://127.0.0.1:{port}')
+    # Connect with the plots only; /tf_static is latched long before any panel needs it.
+    page.open(f'ds=foxglove-websocket&ds.url=ws://127.0.0.1:{port}&layout=/files/plots.json')
     # The connection, in the Data source sidebar: its URL and the server's name.
     page.wait_for_text(f'ws://127.0.0.1:{port}')
     page.wait_for_text('kin_ros foxglove_bridge')
@@ -139,6 +152,16 @@ def test_studio_shows_the_live_robot_through_the_bridge(spawn, probe, page):
                              ('/robot1/path', 'nav_msgs/msg/Path')):
         listed = f'\n{topic}\n{type_name}\n'
         page.wait_for(lambda listed=listed: listed in page.text(), f'topic {topic}')
+    # The speed plot's legend shows the commanded 0.2 m/s.
+    page.wait_for(lambda: re.search(r'robot1 speed\s*\n\s*0\.2\s*\n', page.text()),
+                  'robot1 speed 0.2 in the plot legend')
+    assert panel_titles(page) == list(TITLES[1:])
+    # Import the project layout while connected (Layouts -> Import layout): its 3D panel is
+    # the first to subscribe to /tf_static, and must still get world -> robot1/odom.
+    page.page.locator('button[title="Layouts"]').first.click(timeout=30_000)
+    with page.page.expect_file_chooser(timeout=60_000) as chooser:
+        page.page.locator('button[title="Import layout"]').first.click(timeout=30_000)
+    chooser.value.set_files(str(LAYOUT))
     # The layout's panel titles (foxglovePanelTitle), in the toolbars.
     assert page.wait_for(lambda: set(TITLES) <= set(panel_titles(page)), 'panel titles')
     # robot1's pose in Raw Messages is one the simulator published, and it changes.
@@ -147,9 +170,6 @@ def test_studio_shows_the_live_robot_through_the_bridge(spawn, probe, page):
     assert first in published, (first, sorted(published)[-5:])
     later = page.wait_for(lambda: (p := raw_pose(page)) != first and p, 'the pose to change')
     assert later in {(m.pose.pose.position.x, m.pose.pose.position.y) for m in list(direct)}
-    # The speed plot's legend shows the commanded 0.2 m/s.
-    page.wait_for(lambda: re.search(r'robot1 speed\s*\n\s*0\.2\s*\n', page.text()),
-                  'robot1 speed 0.2 in the plot legend')
     # The 3D panel knows the frames: world from /tf_static, the robot's from /tf.
     page.wait_for(lambda: frame_tree(page) == FRAME_TREE, 'the frame tree in the 3D panel')
     assert 'Display frame\nworld' in page.text()

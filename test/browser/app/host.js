@@ -65,7 +65,9 @@ window.showOpenFilePicker = () => new Promise((resolve) => {
 });
 
 async function main() {
-  const layout = await (await fetch('/layout.json')).json();
+  // ?layout=/files/NAME seeds another layout (StudioServer's files) instead of /layout.json.
+  const source = new URLSearchParams(window.location.search).get('layout') ?? '/layout.json';
+  const layout = await (await fetch(source)).json();
   const now = new Date().toISOString();
   const storage = new MemoryLayoutStorage();
   await storage.put('local', {
