@@ -254,14 +254,14 @@ def _run_json(exe: str, env: dict, args: list[str]) -> dict:
 
 
 def _settled(subs: dict) -> dict:
-    """Report the counts once none has grown for 0.5 s (the queues drained), at most 15 s."""
-    deadline = time.monotonic() + 15.0
-    last = None
+    """Report the counts once none has grown for 1.5 s (the queues drained), at most 20 s."""
+    deadline = time.monotonic() + 20.0
+    history: list[dict] = []
     while True:
         got = {k: json.loads(_ask(p, 'report'))['count'] for k, p in subs.items()}
-        if got == last or time.monotonic() > deadline:
+        history.append(got)
+        if history[-4:] == [got] * 4 or time.monotonic() > deadline:
             return got
-        last = got
         time.sleep(0.5)
 
 
