@@ -197,7 +197,12 @@ def _child_stamps(*topics: str) -> None:
 
 
 def _child_flood(seconds: float) -> None:
-    """Publish Twist on cmd_vel as fast as possible for ``seconds``; print the rate."""
+    """Publish Twist on cmd_vel as fast as possible for ``seconds``; print the rate.
+
+    At nice 10, as the reliability test's flooder: the figure is how the nodes cope with the
+    flood they receive, not how much CPU the flooder takes from them on a loaded machine.
+    """
+    os.nice(10)
     from geometry_msgs.msg import Twist
     import rclpy
     rclpy.init()
