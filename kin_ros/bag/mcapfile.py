@@ -51,6 +51,11 @@ _FOOTER_LEN = 1 + 8 + 8 + 8 + 4
 _MAX_CHUNK = 1 << 32  # a decompressed chunk larger than 4 GiB is taken as damage
 
 
+# What a parsing step this module does not foresee could raise on damaged bytes; caught at the
+# three entry points (layout, chunk_records, message_index_times) and reported as damage.
+_UNEXPECTED = (struct.error, IndexError, ValueError, OverflowError, MemoryError)
+
+
 class Damaged(Exception):
     """A record does not parse (internal: turned into a skipped region or a BagError)."""
 
@@ -465,6 +470,12 @@ class McapFile:
     # -- layout ------------------------------------------------------------------------------
     def layout(self) -> Layout:
         """Return the file's chunks and records outside chunks (see the module docstring)."""
+        try:
+            return self._layout()
+        except _UNEXPECTED as err:  # a check this parser lacks: still one line, never a crash
+            raise self.error(None, f'unreadable ({type(err).__name__}: {err})', True) from None
+
+    def _layout(self) -> Layout:
         layout = Layout(header=self.header, size=self.size)
         footer = self._footer()
         if footer is not None:
@@ -643,7 +654,11 @@ class McapFile:
     # -- chunk content ---------------------------------------------------------------------------
     def chunk_records(self, ref: ChunkRef) -> list:
         """Return the records of one chunk; ``ChunkDamaged`` when it fails a check."""
-        return parse_chunk_content(ref, self.buf[ref.data_start:ref.data_start + ref.data_len])
+        try:
+            return parse_chunk_content(ref,
+                                       self.buf[ref.data_start:ref.data_start + ref.data_len])
+        except _UNEXPECTED as err:
+            raise ChunkDamaged(f'{type(err).__name__}: {err}') from None
 
     def message_index_times(self, index: ChunkIndex) -> dict[int, tuple[int, int, int]]:
         """Per channel of one indexed chunk: (count, first, last log time); {} if damaged."""
@@ -662,10 +677,11 @@ class McapFile:
                 n = c.u32()
                 if n % 16:
                     return {}
-                times = [_U64.unpack_from(buf, p)[0] for p in range(c.pos, c.pos + n, 16)]
+                start = c._need(n)   # Damaged when the records overrun the index record
+                times = [_U64.unpack_from(buf, p)[0] for p in range(start, start + n, 16)]
                 if times:
                     out[cid] = (len(times), min(times), max(times))
-        except Damaged:
+        except (Damaged, *_UNEXPECTED):
             return {}
         return out
 
