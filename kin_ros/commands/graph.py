@@ -31,6 +31,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from kin_ros.commands.common import CommandError, absolute_node_name, unknown
+from kin_ros.ros.rclpy_internals import drain
 
 __all__ = ['CliNode', 'Drain', 'received_ns', 'qos_from_args', 'adapt_qos', 'DEFAULT_SPIN_TIME',
            'GRAPH_TIMEOUT']
@@ -207,12 +208,7 @@ class Drain:
         sub = self.subscription
         if sub is None:
             return
-        for _ in range(self.limit):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
-            self.fn(taken[0], taken[1])
+        drain(sub, self.fn, self.limit)
 
     def subscribe(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile,
                   **kwargs: Any) -> Any:

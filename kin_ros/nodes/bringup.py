@@ -22,19 +22,14 @@ All nodes share one ``MultiThreadedExecutor``; Ctrl-C stops them together.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-import sys
 from typing import Any, Callable, Sequence
 
-import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.utilities import remove_ros_args
 import yaml
 
 from kin_ros.geometry import Quaternion, Transform
@@ -42,7 +37,7 @@ from kin_ros.nodes.ackermann_sim import AckermannSim
 from kin_ros.nodes.diff_drive_sim import DiffDriveSim
 from kin_ros.nodes.drive_pattern import DrivePattern
 from kin_ros.paths import config_path
-from kin_ros.ros.runtime import init_ros, spin_nodes
+from kin_ros.ros.runtime import ArgumentParser, Spin, UsageError, run
 
 __all__ = ['BringupConfig', 'NodeEntry', 'NODE_TYPES', 'load_config', 'create_nodes', 'main']
 
@@ -209,36 +204,32 @@ def create_nodes(entries: Sequence[NodeEntry], context=None) -> list[Node]:
     return nodes
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run ``bringup CONFIG.yaml``: all nodes in one multithreaded executor."""
-    argv = sys.argv if args is None else ['bringup'] + list(args)
-    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n')[0])
+    return run('bringup', args, _start, parse=_parse)
+
+
+def _parse(argv: list[str]) -> tuple[BringupConfig, int | None]:
+    """Return the validated config file and the ``--threads`` option."""
+    parser = ArgumentParser(prog='bringup', description=__doc__.split('\n')[0])
     parser.add_argument('config', help='bringup YAML (path or a name in config/)')
     parser.add_argument('--threads', type=int, default=None, help='executor threads')
-    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    opts = parser.parse_args(argv)
+    if opts.threads is not None and opts.threads < 1:
+        parser.error('--threads must be >= 1')
     try:
-        config = load_config(opts.config)
-    except (ValueError, yaml.YAMLError) as err:
-        print(f'bringup: {err}', file=sys.stderr)
-        return 2
-    init_ros(argv)
-    nodes: list[Node] = []
-    try:
-        nodes = create_nodes(config.nodes)
-        sims = sum(isinstance(n, (DiffDriveSim, AckermannSim)) for n in nodes)
-        threads = opts.threads or config.threads or 2 + sims
-        print(f'bringup: {len(nodes)} nodes, {threads} threads', flush=True)
-        spin_nodes(nodes, threads)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:
-        print(f'bringup: {err}', file=sys.stderr)
-        return 2
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return load_config(opts.config), opts.threads
+    except yaml.YAMLError as err:
+        raise UsageError(' '.join(str(err).split())) from None
+
+
+def _start(options: tuple[BringupConfig, int | None]) -> Spin:
+    config, threads = options
+    nodes = create_nodes(config.nodes)
+    sims = sum(isinstance(n, (DiffDriveSim, AckermannSim)) for n in nodes)
+    threads = threads or config.threads or 2 + sims
+    print(f'bringup: {len(nodes)} nodes, {threads} threads', flush=True)
+    return Spin(nodes, threads=threads)
 
 
 if __name__ == '__main__':

@@ -14,18 +14,15 @@ Example::
 from __future__ import annotations
 
 import ipaddress
-import sys
+from typing import Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-import rclpy
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from kin_ros.live.server import LiveServer, LiveServerError
 from kin_ros.ros.foxglove_bridge_core import BridgeConfig, FoxgloveBridgeCore, TopicFilter
+from kin_ros.ros.runtime import Spin, run
 
 __all__ = ['FoxgloveBridge', 'read_config', 'main']
 
@@ -103,24 +100,11 @@ class FoxgloveBridge(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run the bridge until Ctrl-C; return 1 when it cannot start (port taken, bad parameter)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FoxgloveBridge()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (LiveServerError, ParameterException, ValueError) as exc:
-        get_logger(NODE_NAME).error(str(exc))
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the bridge until Ctrl-C; exit 2 on a bad parameter, 1 when the port is taken."""
+    return run(NODE_NAME, args, lambda _options: Spin([FoxgloveBridge()], threads=1),
+               failures=(LiveServerError,))
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

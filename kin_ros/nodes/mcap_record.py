@@ -14,26 +14,22 @@ SIGKILL loses at most about that much (``kin_ros bag recover`` makes the file va
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 import re
-import signal
 import sys
 import time
 from typing import Sequence
 
-import rclpy
-from rclpy.exceptions import InvalidHandle
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.qos_yaml import qos_to_dict
 from kin_ros.bag.reader import message_class
 from kin_ros.bag.schema import message_definition
 from kin_ros.bag.writer import BagWriter
+from kin_ros.ros.rclpy_internals import drain
+from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 
 __all__ = ['RecordConfig', 'McapRecorder', 'parse_command_line', 'main']
 
@@ -59,7 +55,7 @@ class RecordConfig:
 
 def parse_command_line(argv: Sequence[str]) -> RecordConfig:
     """Parse the non-ROS arguments of ``mcap_record``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='mcap_record', description='Record ROS 2 topics to MCAP (rosbag2 Jazzy layout).')
     parser.add_argument('topics', nargs='*', help='topics to record')
     parser.add_argument('-a', '--all', action='store_true', dest='all_topics',
@@ -185,19 +181,9 @@ class McapRecorder(Node):
         """
         taken = 0
         for sub in list(self._recorded.values()):
-            callback = sub.callback
-            try:
-                with sub.handle:
-                    take = sub.handle.take_message
-                    cls = sub.msg_type
-                    while taken < limit:
-                        item = take(cls, True)
-                        if item is None:
-                            break
-                        callback(*item)
-                        taken += 1
-            except InvalidHandle:  # destroyed while shutting down
-                continue
+            if taken >= limit:
+                break
+            taken += drain(sub, sub.callback, limit - taken)
         return taken
 
     def _callback(self, topic: str):
@@ -239,57 +225,49 @@ def _human(n: float) -> str:
     return f'{n:.1f} GiB'
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+class RecordError(Exception):
+    """The recording cannot start (the output cannot be created): one line, exit status 1."""
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run ``mcap_record``; finish the recording on SIGINT or SIGTERM."""
-    argv = sys.argv if args is None else args
-    config = parse_command_line(remove_ros_args(argv)[1:])
+def main(args: Sequence[str] | None = None) -> int:
+    """Run ``mcap_record``; finish the recording on SIGINT or SIGTERM (exit 0)."""
+    return run('mcap_record', args, _start, parse=parse_command_line,
+               failures=(BagError, RecordError))
+
+
+def _start(config: RecordConfig) -> Spin:
+    """Open the output, subscribe; the file is finished whichever way spinning ends."""
     try:
         writer = BagWriter(config.output, compression=config.compression,
                            max_bag_size=config.max_bag_size,
                            max_bag_duration_ns=int(config.max_bag_duration * 1e9))
-    except BagError as err:
-        sys.exit(f'mcap_record: {err}')
     except OSError as err:
-        sys.exit(f'mcap_record: cannot create {config.output}: {err.strerror or err}')
-    rclpy.init(args=argv)
-    # SIGTERM ends the spin like SIGINT, so that the file is finished either way.
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
-    failure: OSError | None = None
-    executor = SingleThreadedExecutor()
+        raise RecordError(f'cannot create {config.output}: {err.strerror or err}') from None
     try:
         node = McapRecorder(config, writer)
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-            node.drain()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except OSError as err:  # a full disk, a file size limit, the medium gone
-        failure = err
-    finally:
+    except BaseException:
+        writer.close()
+        raise
+
+    def finish(ending: Ending) -> int:
+        failure = ending.error  # a full disk, a file size limit, the medium gone
         try:
             writer.close()
         except OSError as err:
             failure = failure or err
-        if node is not None:
-            if node._status_tty:
-                sys.stderr.write('\n')
-            print(f'mcap_record: wrote {", ".join(str(p) for p in writer.files)}: '
-                  + node.status_line(), file=sys.stderr, flush=True)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-    if failure is not None:
-        sys.exit(f'mcap_record: cannot write {writer.files[-1]}: '
-                 f'{failure.strerror or failure}: recording stopped; the file holds every '
-                 'message up to its last complete chunk (`kin_ros bag recover` makes it a '
-                 'complete recording)')
+        if node._status_tty:
+            sys.stderr.write('\n')
+        print(f'mcap_record: wrote {", ".join(str(p) for p in writer.files)}: '
+              + node.status_line(), file=sys.stderr, flush=True)
+        if failure is None:
+            return 0
+        print(f'mcap_record: cannot write {writer.files[-1]}: '
+              f'{getattr(failure, "strerror", None) or failure}: recording stopped; the file '
+              'holds every message up to its last complete chunk (`kin_ros bag recover` makes '
+              'it a complete recording)', file=sys.stderr, flush=True)
+        return 1
+    return Spin([node], threads=1, after_step=node.drain, on_exit=finish, catch=(OSError,))
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

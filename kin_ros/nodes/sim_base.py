@@ -65,6 +65,7 @@ from kin_ros.ros.conversions import (
     update_odometry,
     update_pose2d_transform,
 )
+from kin_ros.ros.rclpy_internals import drain
 
 __all__ = ['ParamSpec', 'CommonConfig', 'COMMON_PARAMETERS', 'VehicleSim', 'LIMIT_FIELDS',
            'descriptor', 'frame_prefix']
@@ -234,14 +235,10 @@ class VehicleSim(Node):
     # Callbacks.
     def _poll_commands(self) -> None:
         """Take the queued ``cmd_vel`` messages (oldest first); the last valid one wins."""
-        sub = self._cmd_sub
-        handle, msg_type, raw = sub.handle, sub.msg_type, sub.raw
-        for _ in range(CMD_DEPTH):
-            with handle:
-                taken = handle.take_message(msg_type, raw)
-            if taken is None:
-                return
-            self._on_cmd_vel(taken[0])
+        drain(self._cmd_sub, self._on_cmd_vel_info, CMD_DEPTH)
+
+    def _on_cmd_vel_info(self, msg: Twist | TwistStamped, info: Any) -> None:
+        self._on_cmd_vel(msg)
 
     def _on_cmd_vel(self, msg: Twist | TwistStamped) -> None:
         v, w = twist_components(msg)

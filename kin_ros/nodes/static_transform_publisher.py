@@ -22,12 +22,11 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.utilities import remove_ros_args
 
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.ros.broadcasters import StaticTransformBroadcaster
 from kin_ros.ros.conversions import to_transform_stamped
-from kin_ros.ros.runtime import run_node
+from kin_ros.ros.runtime import ArgumentParser, run
 
 __all__ = ['StaticTransformSpec', 'StaticTransformPublisher', 'parse_command_line',
            'specs_from_parameters', 'main']
@@ -84,7 +83,7 @@ def parse_command_line(argv: Sequence[str]) -> StaticTransformSpec | None:
     Also accepts the deprecated positional forms ``x y z yaw pitch roll parent child`` and
     ``x y z qx qy qz qw parent child``.
     """
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='static_transform_publisher',
         description='Publish a static transform T_parent_child on /tf_static '
                     '(translation in metres, angles in radians).')
@@ -213,17 +212,13 @@ class StaticTransformPublisher(Node):
             to_transform_stamped(spec.transform, spec.parent, spec.child, stamp_ns))
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run ``static_transform_publisher``; exit status 2 on bad arguments."""
-    argv = sys.argv if args is None else ['static_transform_publisher'] + list(args)
-    user_args = remove_ros_args(argv)[1:]
-    try:
-        spec = parse_command_line(user_args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    return run_node(lambda: StaticTransformPublisher([spec] if spec else [],
-                                                     node_name=_default_name(spec)),
-                    argv, 'static_transform_publisher')
+def main(args: Sequence[str] | None = None) -> int:
+    """Run ``static_transform_publisher``; exit status 2 on bad arguments or parameters."""
+    return run('static_transform_publisher', args, _start, parse=parse_command_line)
+
+
+def _start(spec: StaticTransformSpec | None) -> StaticTransformPublisher:
+    return StaticTransformPublisher([spec] if spec else [], node_name=_default_name(spec))
 
 
 def _default_name(spec: StaticTransformSpec | None) -> str:
@@ -235,4 +230,4 @@ def _default_name(spec: StaticTransformSpec | None) -> str:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

@@ -12,17 +12,15 @@ import os
 import select
 import sys
 import threading
-from typing import Any
+from typing import Any, Sequence
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from kin_ros.ros.conversions import twist_msg
+from kin_ros.ros.runtime import Ending, Spin, run
 
 __all__ = ['HELP', 'MOVE_KEYS', 'SPEED_KEYS', 'TeleopState', 'apply_key', 'twist_of',
            'TeleopKeyboard', 'main']
@@ -152,32 +150,22 @@ def _read_keys(node: TeleopKeyboard, stop: threading.Event) -> None:
         stop.set()
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run ``teleop_keyboard``: keys from the terminal, Ctrl-C to quit."""
-    rclpy.init(args=args)
-    node = None
-    status = 0
+def main(args: Sequence[str] | None = None) -> int:
+    """Run ``teleop_keyboard``: keys from the terminal, Ctrl-C (or q on EOF) to quit."""
+    return run('teleop_keyboard', args, _start)
+
+
+def _start(_options: None) -> Spin:
+    node = TeleopKeyboard()
+    print(HELP, flush=True)
     stop = threading.Event()
-    try:
-        node = TeleopKeyboard()
-        print(HELP, flush=True)
-        reader = threading.Thread(target=_read_keys, args=(node, stop), daemon=True)
-        reader.start()
-        while rclpy.ok() and not stop.is_set():
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterException as err:
-        print(f'teleop_keyboard: {err}', file=sys.stderr)
-        status = 2
-    finally:
+    threading.Thread(target=_read_keys, args=(node, stop), daemon=True).start()
+
+    def leave_stopped(ending: Ending) -> None:
         stop.set()
-        if node is not None:
-            if rclpy.ok():
-                node.on_key(' ')  # leave the robot stopped
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+        if node.context.ok():
+            node.on_key(' ')  # leave the robot stopped
+    return Spin([node], threads=1, until=stop.is_set, on_exit=leave_stopped)
 
 
 if __name__ == '__main__':

@@ -24,16 +24,15 @@ import argparse
 import math
 import sys
 import time
+from typing import Sequence
 import warnings
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.listener import TransformListener
+from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.tree import TransformException
 
 __all__ = ['TfEcho', 'format_transform', 'main']
@@ -115,7 +114,7 @@ class TfEcho(Node):
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='tf_echo', description='Print the transform of TARGET in SOURCE '
         '(lookup_transform(SOURCE, TARGET)) from /tf and /tf_static.')
     parser.add_argument('source', help='source frame: the frame the result is expressed in')
@@ -136,30 +135,18 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     return a
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run ``tf_echo``; with ``--once`` the exit status says whether it found the transform."""
-    argv = sys.argv if args is None else ['tf_echo'] + list(args)
-    try:
-        a = _parse(remove_ros_args(argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    rclpy.init(args=argv)
-    node = None
-    code = EXIT_OK
-    try:
-        node = TfEcho(a.source, a.target, a.rate, a.precision, a.once, a.timeout)
-        while rclpy.ok() and node.exit_code is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        if node.exit_code is not None:
-            code = node.exit_code
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run('tf_echo', args, _start, parse=_parse)
+
+
+def _start(a: argparse.Namespace) -> Spin:
+    node = TfEcho(a.source, a.target, a.rate, a.precision, a.once, a.timeout)
+
+    def status(ending: Ending) -> int:
+        return EXIT_OK if node.exit_code is None else node.exit_code
+    return Spin([node], threads=1, until=lambda: node.exit_code is not None, on_exit=status)
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

@@ -9,17 +9,15 @@ Reports every second; ``-t SECONDS`` or ``--once`` prints one report after that 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
+from typing import Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.frame_graph import EdgeStats, FrameGraphRecorder
 from kin_ros.ros.listener import TransformListener
+from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 from kin_ros.tree import TransformException
 
 __all__ = ['TfMonitor', 'format_report', 'main']
@@ -114,10 +112,13 @@ def format_report(node: TfMonitor) -> str:
     return '\n'.join(lines)
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run ``tf_monitor``; with ``-t``/``--once`` print one report and exit (1 if no data)."""
-    argv = sys.argv if args is None else ['tf_monitor'] + list(args)
-    parser = argparse.ArgumentParser(
+    return run('tf_monitor', args, _start, parse=_parse)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = ArgumentParser(
         prog='tf_monitor', description='Per-frame rate and delay of /tf and /tf_static; '
         'with two frames also the net delay of the chain between them.')
     parser.add_argument('frames', nargs='*', metavar='FRAME', help='FRAME_A FRAME_B (optional)')
@@ -125,40 +126,35 @@ def main(args: list[str] | None = None) -> int:
                         help='listen this many seconds, print one report, exit')
     parser.add_argument('--once', action='store_true',
                         help='print one report after -t seconds (default 3) and exit')
-    try:
-        a = parser.parse_args(remove_ros_args(argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    a = parser.parse_args(argv)
     if len(a.frames) not in (0, 2):
-        print('tf_monitor: give no frames or two (FRAME_A FRAME_B)', file=sys.stderr)
-        return 2
-    duration = a.time if a.time is not None else (3.0 if a.once else None)
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = TfMonitor(*(a.frames or [None, None]))
-        start = time.monotonic()
-        next_report = start + 1.0
-        while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
-            now = time.monotonic()
-            if duration is not None:
-                if now - start >= duration:
-                    print(format_report(node), flush=True)
-                    code = 0 if node.recorder.edges() else 1
-                    break
-            elif now >= next_report:
-                next_report = now + 1.0
-                print(format_report(node) + '\n', flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        raise UsageError('give no frames or two (FRAME_A FRAME_B)')
+    a.duration = a.time if a.time is not None else (3.0 if a.once else None)
+    return a
+
+
+def _start(a: argparse.Namespace) -> Spin:
+    """Report every second, or once after ``a.duration`` seconds (status 1 without data)."""
+    node = TfMonitor(*(a.frames or [None, None]))
+    start = time.monotonic()
+    state = {'next': start + 1.0, 'done': False}
+
+    def step() -> None:
+        now = time.monotonic()
+        if a.duration is None and now >= state['next']:
+            state['next'] = now + 1.0
+            print(format_report(node) + '\n', flush=True)
+        elif a.duration is not None and now - start >= a.duration:
+            state['done'] = True
+
+    def finish(ending: Ending) -> int:
+        if not state['done']:
+            return 0
+        print(format_report(node), flush=True)
+        return 0 if node.recorder.edges() else 1
+    return Spin([node], threads=1, after_step=step, until=lambda: state['done'],
+                on_exit=finish, wake=0.05)
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

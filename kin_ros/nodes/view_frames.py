@@ -15,16 +15,15 @@ from datetime import datetime
 from pathlib import Path
 import sys
 import time
+from typing import Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.frame_graph import FrameGraphRecorder, frames_dot, frames_yaml, render_tree_png
 from kin_ros.ros.frames_drawing import frame_poses_in, plot_frames
 from kin_ros.ros.listener import TransformListener
+from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 
 __all__ = ['ViewFrames', 'write_outputs', 'main']
 
@@ -66,10 +65,13 @@ def write_outputs(node: ViewFrames, prefix: str, frame_3d: str | None = None) ->
     return paths
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run ``view_frames``: listen ``-t`` seconds, write the files, print their names."""
-    argv = sys.argv if args is None else ['view_frames'] + list(args)
-    parser = argparse.ArgumentParser(
+def main(args: Sequence[str] | None = None) -> int:
+    """Run ``view_frames``: listen ``-t`` seconds (or until Ctrl-C), write the files."""
+    return run('view_frames', args, _start, parse=_parse)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = ArgumentParser(
         prog='view_frames', description='Listen to /tf and /tf_static, then write the '
         'frame tree as YAML, Graphviz DOT (.gv) and PNG.')
     parser.add_argument('-t', '--time', type=float, default=5.0,
@@ -78,36 +80,31 @@ def main(args: list[str] | None = None) -> int:
                         help='file prefix (default frames_<date>_<time>)')
     parser.add_argument('--3d', dest='frame_3d', metavar='FRAME', default=None,
                         help="also draw every frame's axes at its pose in FRAME")
-    try:
-        a = parser.parse_args(remove_ros_args(argv)[1:])
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    if a.time < 0:
-        parser.print_usage(sys.stderr)
-        print('view_frames: -t must be >= 0', file=sys.stderr)
-        return 2
-    prefix = a.output or datetime.now().strftime('frames_%Y-%m-%d_%H.%M.%S')
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = ViewFrames()
-        print(f'Listening to /tf and /tf_static for {a.time:g} seconds', flush=True)
-        deadline = time.monotonic() + a.time
-        while rclpy.ok() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=min(0.1, max(0.0, deadline - time.monotonic())))
-        paths = write_outputs(node, prefix, a.frame_3d)
+    a = parser.parse_args(argv)
+    if not a.time >= 0:
+        raise UsageError('-t must be >= 0')
+    a.output = a.output or datetime.now().strftime('frames_%Y-%m-%d_%H.%M.%S')
+    return a
+
+
+def _start(a: argparse.Namespace) -> Spin:
+    """Listen until ``a.time`` s have passed or Ctrl-C, then write what was seen."""
+    node = ViewFrames()
+    print(f'Listening to /tf and /tf_static for {a.time:g} seconds', flush=True)
+    deadline = time.monotonic() + a.time
+
+    def write(ending: Ending) -> int:
+        if ending.interrupted:
+            print('view_frames: interrupted: writing what was received so far', flush=True)
+        paths = write_outputs(node, a.output, a.frame_3d)
         edges = node.recorder.edges()
         if not edges:
             print('view_frames: no transforms received', file=sys.stderr, flush=True)
         print(f'Generated {len(edges)} transforms: ' + ', '.join(map(str, paths)), flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return 0
+    return Spin([node], threads=1, until=lambda: time.monotonic() >= deadline, on_exit=write,
+                wake=max(0.0, min(0.1, a.time)))
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

@@ -38,6 +38,7 @@ from tf2_msgs.msg import TFMessage
 
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC, tf_qos, tf_static_qos
+from kin_ros.ros.rclpy_internals import drain
 
 __all__ = ['TransformListener', 'UNKNOWN_AUTHORITY']
 
@@ -213,18 +214,8 @@ class TransformListener:
         rclpy's executors rebuild their wait set for every callback; taking a burst in one
         callback keeps the listener ahead of its queue (see bench/ros_tf.py).
         """
-        count = 0
-        while count < limit:
-            try:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            except Exception:  # noqa: BLE001 - destroyed meanwhile
-                return count
-            if taken is None:
-                return count
-            self._insert_all(taken[0], static)
-            count += 1
-        return count
+        insert = self._insert_all
+        return drain(sub, lambda msg, info: insert(msg, static), limit)
 
     def _ahead_of_clock(self, msg: Any) -> bool:
         """Say whether ``msg`` was refused because its frame holds data from before a jump.

@@ -1,83 +1,345 @@
-"""Running rclpy nodes: init, spin and clean shutdown on Ctrl-C and SIGTERM (Jazzy pattern).
+"""How every kin_ros executable starts, spins and stops (the Jazzy pattern, in one place).
 
-rclpy's own signal handler shuts the context down while a multithreaded executor is still
-running, and publishers used from the main thread then fail with "context is invalid". Here
-SIGINT and SIGTERM raise ``KeyboardInterrupt`` instead, so every executable ends the same way:
-executor first (waiting for running callbacks), then the nodes, then the context; exit 0.
+Each executable's ``main`` is ``def main(args: Sequence[str] | None = None) -> int`` (``args``:
+the command line without the program name; None reads ``sys.argv``) and returns
+``run(NAME, args, start, parse=...)``, which:
+
+1. splits the command line into the program's own arguments and the ``--ros-args ... [--]``
+   blocks; rclpy gets only the blocks, so a program's own ``FROM:=TO`` is never read as a
+   deprecated ROS 1 remap rule, and a stray ``name:=value`` is an error instead of ignored;
+2. parses the own arguments with ``parse`` (an ``ArgumentParser`` prints one line on an error;
+   a program without ``parse`` takes none);
+3. initialises rclpy with SIGINT and SIGTERM raising ``KeyboardInterrupt`` (rclpy's own
+   handler shuts the context down under a running multithreaded executor, which then fails
+   while it builds its next wait set, and main-thread publishers fail with "context is
+   invalid");
+4. builds the nodes with ``start(options)``: a ``Node``, a list of them, or a ``Spin`` that
+   also says how to spin them;
+5. spins until Ctrl-C, SIGTERM, an external shutdown, ``Spin.until()``, or the end of
+   ``Spin.foreground`` (work in the main thread while a thread spins);
+6. runs ``Spin.on_exit``, destroys every node, and shuts rclpy down (``try_shutdown``).
+
+Exit status: 0 on success and after Ctrl-C or SIGTERM; 2 with one line ``NAME: reason`` (no
+traceback) for a bad argument or parameter while starting (``UsageError``, ``ValueError``,
+``ParameterException``, malformed ``--ros-args``); 1 with one line
+for the failures a program lists in ``failures`` (a port taken, a file that cannot be read);
+otherwise what ``Spin.foreground`` or ``Spin.on_exit`` returns.
 """
 
 from __future__ import annotations
 
+import argparse
+from dataclasses import dataclass
+import os
 import signal
 import sys
-from typing import Any, Callable, Sequence
+import tempfile
+import threading
+from typing import Any, Callable, NoReturn, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['init_ros', 'spin_nodes', 'run_node']
+from kin_ros.ros.rclpy_internals import RCLError, UnknownROSArgsError, stop_executor_threads
+
+__all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending', 'Spin',
+           'UsageError', 'init_ros', 'run', 'run_node', 'spin_nodes', 'split_ros_args']
+
+EXIT_OK = 0
+#: A failure the program names (port taken, unreadable file): one line, exit status 1.
+EXIT_FAILURE = 1
+#: A bad argument or parameter: one line, exit status 2 (as argparse and ros2cli use it).
+EXIT_USAGE = 2
+
+#: Seconds between two wake-ups of a spin loop: Python runs signal handlers only between
+#: bytecodes, and a node without timers would otherwise sleep in the wait set through Ctrl-C.
+WAKE_S = 0.1
+
+
+class UsageError(ValueError):
+    """A bad argument or parameter: ``run`` prints ``NAME: <message>`` and exits 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors are one line on stderr, exit status 2.
+
+    ``PROG: error: MESSAGE (see PROG --help)`` instead of the usage text and the message.
+    Sub-parsers are of the same class.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` in one line and exit 2."""
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+@dataclass(frozen=True)
+class Ending:
+    """How spinning ended, as ``Spin.on_exit`` receives it."""
+
+    #: Ctrl-C, SIGTERM or a shutdown of the context from outside.
+    interrupted: bool
+    #: One of ``Spin.catch`` raised while spinning (spinning stopped), else None.
+    error: BaseException | None = None
+
+
+@dataclass
+class Spin:
+    """What ``run`` spins and how; every field but ``nodes`` is optional."""
+
+    nodes: Sequence[Node]
+    #: Executor threads; 1 spins a ``SingleThreadedExecutor``.
+    threads: int = 2
+    #: Spinning stops (normally) as soon as this returns True; checked after every step.
+    until: Callable[[], bool] | None = None
+    #: Called in the spinning thread after every executor step (at least every ``wake`` s).
+    after_step: Callable[[], object] | None = None
+    #: Work for the main thread while another thread spins: ``foreground(stop)`` returns the
+    #: exit status (None: 0) and its end ends the program; ``stop`` is set when spinning ends
+    #: (the context shut down); Ctrl-C raises ``KeyboardInterrupt`` in it.
+    foreground: Callable[[threading.Event], int | None] | None = None
+    #: Called once after spinning, before the nodes are destroyed (also after Ctrl-C); returns
+    #: the exit status (None: keep the status so far).
+    on_exit: Callable[[Ending], int | None] | None = None
+    #: Exceptions that stop spinning and go to ``on_exit`` as ``Ending.error``.
+    catch: tuple[type[BaseException], ...] = ()
+    #: Longest wait of one executor step (s).
+    wake: float = WAKE_S
 
 
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def init_ros(args: list[str] | None = None) -> None:
-    """Initialise rclpy with Ctrl-C and SIGTERM raising ``KeyboardInterrupt`` in spin.
+def split_ros_args(args: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Split a command line (without the program name) into (own arguments, ROS arguments).
 
-    rclpy's own signal handler shuts the context down under a running multithreaded
-    executor, which then fails while it builds its next wait set; here the executor is shut
-    down first (waiting for running callbacks), then the nodes, then the context.
+    The ROS arguments are the ``--ros-args ... [--]`` blocks, markers included, as rcl reads
+    them; everything else belongs to the program.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    own: list[str] = []
+    ros: list[str] = []
+    in_ros = False
+    for arg in args:
+        if arg == '--ros-args':
+            in_ros = True
+            ros.append(arg)
+        elif in_ros and arg == '--':
+            in_ros = False
+            ros.append(arg)
+        elif in_ros:
+            ros.append(arg)
+        else:
+            own.append(arg)
+    return own, ros
+
+
+def init_ros(args: Sequence[str] | None = None) -> None:
+    """Initialise rclpy (``args``: a full argv) with SIGINT and SIGTERM raising Ctrl-C.
+
+    ``KeyboardInterrupt`` ends the spin loops here; the executor is stopped first (waiting for
+    running callbacks), then the nodes, then the context.
+    """
+    rclpy.init(args=None if args is None else list(args),
+               signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
 
 
-def spin_nodes(nodes: Sequence[Node], threads: int = 2) -> None:
-    """Spin ``nodes`` in one ``MultiThreadedExecutor`` until Ctrl-C / SIGTERM / shutdown."""
-    executor = MultiThreadedExecutor(num_threads=threads)
+def _init_quietly(argv: list[str]) -> None:
+    """``init_ros(argv)``; when rcl refuses the arguments, drop the lines it logged itself.
+
+    rcl logs "Failed to parse global arguments" to the process's stderr before rclpy raises;
+    the caller prints the reason in one line instead. On success what rcl wrote is kept.
+    """
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as captured:
+        saved = os.dup(2)
+        os.dup2(captured.fileno(), 2)
+        failed = True
+        try:
+            init_ros(argv)
+            failed = False
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not failed:
+                captured.seek(0)
+                text = captured.read()
+                if text:
+                    os.write(2, text)
+
+
+def _new_executor(threads: int) -> Executor:
+    if threads <= 1:
+        return SingleThreadedExecutor()
+    return MultiThreadedExecutor(num_threads=threads)
+
+
+def _stop(executor: Executor) -> None:
+    stop_executor_threads(executor)
+    executor.shutdown(timeout_sec=5.0)
+
+
+def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
+               after_step: Callable[[], object] | None, wake: float,
+               stop: threading.Event | None = None) -> None:
+    ok = executor.context.ok
+    while ok() and not (stop is not None and stop.is_set()):
+        executor.spin_once(timeout_sec=wake)
+        if after_step is not None:
+            after_step()
+        if until is not None and until():
+            return
+
+
+def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
+               until: Callable[[], bool] | None = None,
+               after_step: Callable[[], object] | None = None, wake: float = WAKE_S) -> bool:
+    """Spin ``nodes`` in one executor until Ctrl-C, SIGTERM, shutdown or ``until()``.
+
+    Returns True when interrupted (Ctrl-C, SIGTERM, the context shut down from outside), False
+    when ``until()`` became true. The executor is shut down on return, after its running
+    callbacks have finished.
+    """
+    executor = _new_executor(threads)
     for node in nodes:
         executor.add_node(node)
     try:
-        # Wake at least every 0.1 s: Python runs signal handlers only between bytecodes, and a
-        # node without timers would otherwise sleep in the wait set through Ctrl-C.
-        while executor.context.ok():
-            executor.spin_once(timeout_sec=0.1)
+        _spin_loop(executor, until, after_step, wake)
+        return not executor.context.ok()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        return True
     finally:
-        # rclpy 7's Executor.shutdown does not wait for running callbacks (it tests the flag it
-        # has just set) and destroys its guard condition, which a callback still finishing then
-        # triggers. Spinning has stopped, so let the worker threads finish first.
-        pool = getattr(executor, '_executor', None)
-        if pool is not None:
-            pool.shutdown(wait=True)
-        executor.shutdown(timeout_sec=5.0)
+        _stop(executor)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             name: str = 'node') -> int:
-    """Create a node with ``factory`` and spin it in a multithreaded executor (Jazzy pattern).
+def _spin_beside(spin: Spin) -> int | None:
+    """Spin in a thread while ``spin.foreground`` runs in this one; return its status."""
+    executor = _new_executor(spin.threads)
+    for node in spin.nodes:
+        executor.add_node(node)
+    stop = threading.Event()
+    errors: list[BaseException] = []
 
-    A ``ValueError`` or ``ParameterException`` while the node starts (bad parameters) prints
-    the reason and returns 2.
-    """
-    init_ros(args)
-    node = None
+    def loop() -> None:
+        try:
+            _spin_loop(executor, spin.until, spin.after_step, spin.wake, stop)
+        except ExternalShutdownException:
+            pass
+        except BaseException as err:  # noqa: BLE001 - re-raised in the main thread
+            errors.append(err)
+        finally:
+            stop.set()
+
+    spinner = threading.Thread(target=loop, name='ros_spin', daemon=True)
+    spinner.start()
     try:
-        node = factory()
-        spin_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as err:
-        print(f'{name}: {err}', file=sys.stderr)
-        return 2
+        status = spin.foreground(stop)  # type: ignore[misc]
     finally:
-        if node is not None:
-            node.destroy_node()
+        stop.set()
+        spinner.join(timeout=5.0)
+        _stop(executor)
+    if errors:
+        raise errors[0]
+    return status
+
+
+def _one_line(name: str, err: BaseException) -> str:
+    text = ' '.join(str(err).split()) or type(err).__name__
+    return text if text.startswith(f'{name}: ') else f'{name}: {text}'
+
+
+def run(name: str, args: Sequence[str] | None,
+        start: Callable[[Any], Node | Sequence[Node] | Spin], *,
+        parse: Callable[[list[str]], Any] | None = None,
+        failures: tuple[type[BaseException], ...] = ()) -> int:
+    """Run one executable from its command line to its exit status (see the module text).
+
+    ``name`` is the program's name in messages; ``args`` its arguments without the program
+    name (None: ``sys.argv[1:]``); ``parse`` turns the own arguments into the options that
+    ``start`` receives (None: no own arguments allowed, ``start`` receives None); ``failures``
+    are the exceptions that end the program with one line and exit status 1.
+    """
+    program = sys.argv[0] if args is None and sys.argv else name
+    own, ros_args = split_ros_args(sys.argv[1:] if args is None else list(args))
+    try:
+        if parse is not None:
+            options = parse(own)
+        elif own:
+            raise UsageError(f'unexpected arguments {own} (parameters: --ros-args -p '
+                             'NAME:=VALUE; remappings: --ros-args -r FROM:=TO)')
+        else:
+            options = None
+    except SystemExit as exc:  # argparse: --help, or the one-line error already printed
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    except ValueError as err:
+        print(_one_line(name, err), file=sys.stderr, flush=True)
+        return EXIT_USAGE
+    try:
+        _init_quietly([program, *ros_args])
+    except UnknownROSArgsError as err:
+        print(f'{name}: unknown ROS arguments {err}', file=sys.stderr, flush=True)
+        return EXIT_USAGE
+    except RCLError as err:
+        text = str(err).split(', at ')[0]
+        print(f'{name}: bad --ros-args: {text}', file=sys.stderr, flush=True)
+        return EXIT_USAGE
+    spin: Spin | None = None
+    status: int | None = EXIT_OK
+    try:
+        try:
+            made = start(options)
+        except (ValueError, ParameterException) as err:
+            print(_one_line(name, err), file=sys.stderr, flush=True)
+            return EXIT_USAGE
+        spin = made if isinstance(made, Spin) else Spin(
+            [made] if isinstance(made, Node) else list(made))
+        status = _spin_and_finish(spin)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = EXIT_OK
+    except failures as err:  # noqa: B030 - a tuple of exception classes
+        print(_one_line(name, err), file=sys.stderr, flush=True)
+        status = EXIT_FAILURE
+    finally:
+        if spin is not None:
+            for node in spin.nodes:
+                node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return EXIT_OK if status is None else status
+
+
+def _spin_and_finish(spin: Spin) -> int | None:
+    """Spin as ``spin`` says, then call its ``on_exit``; return the exit status."""
+    status: int | None = None
+    ending = Ending(interrupted=True)
+    try:
+        if spin.foreground is not None:
+            status = _spin_beside(spin)
+            ending = Ending(interrupted=False)
+        else:
+            interrupted = spin_nodes(spin.nodes, spin.threads, until=spin.until,
+                                     after_step=spin.after_step, wake=spin.wake)
+            ending = Ending(interrupted=interrupted)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        ending = Ending(interrupted=True)
+    except spin.catch as err:  # noqa: B030 - a tuple of exception classes
+        ending = Ending(interrupted=False, error=err)
+    if spin.on_exit is not None:
+        result = spin.on_exit(ending)
+        if result is not None:
+            status = result
+    return status
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
+             name: str = 'node') -> int:
+    """Run the single node ``factory()`` that takes no own arguments (see ``run``)."""
+    return run(name, args, lambda _options: factory())

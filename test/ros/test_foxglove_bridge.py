@@ -328,6 +328,6 @@ def test_real_simulator_driven_by_cmd_vel(spawn, probe):
 def test_bad_parameter_exits_with_clear_error(spawn, parameter, message):
     proc = spawn([executable('foxglove_bridge'), '--ros-args', '-p', 'port:=0',
                   '-p', parameter], name='foxglove_bridge_bad')
-    assert proc.wait(timeout=60.0) == 1, spawn.output(proc)
+    assert proc.wait(timeout=60.0) == 2, spawn.output(proc)
     assert message in spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)

@@ -1,0 +1,68 @@
+"""The one module that uses rclpy below its public API (Jazzy, rclpy 7).
+
+- ``drain``: take the messages already queued on a subscription in one go
+  (``Subscription.handle.take_message``). rclpy's executors take one message per subscription
+  per wait-set rebuild; under a burst that rebuild costs more than the message, so the
+  transform listener, the simulators' ``cmd_vel``, the recorder and the ``kin_ros topic``
+  commands take the backlog themselves.
+- ``RCLError``: what ``rclpy.init`` raises for malformed ``--ros-args`` (not exported by rclpy's
+  public modules).
+- ``stop_executor_threads``: rclpy 7's ``MultiThreadedExecutor.shutdown`` does not wait for
+  callbacks still running in its thread pool (``executor._executor``); this waits for them.
+
+When rclpy changes these, this file is the only one to fix.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import Executor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+
+__all__ = ['RCLError', 'UnknownROSArgsError', 'drain', 'stop_executor_threads']
+
+RCLError = _rclpy.RCLError
+UnknownROSArgsError = _rclpy.UnknownROSArgsError
+
+
+def drain(sub: Subscription, callback: Callable[[Any, Any], object], limit: int) -> int:
+    """Take up to ``limit`` queued messages of ``sub``, calling ``callback(msg, info)`` for each.
+
+    ``msg`` is a message object, or the CDR bytes for a raw subscription; ``info`` is rclpy's
+    message info dict (``source_timestamp``, ``received_timestamp`` in ns, ...). Returns how
+    many were taken; a subscription destroyed meanwhile ends the drain (no error). Exceptions of
+    ``callback`` propagate.
+    """
+    taken = 0
+    try:
+        handle = sub.handle
+        with handle:
+            take = handle.take_message
+            msg_type, raw = sub.msg_type, sub.raw
+            while taken < limit:
+                try:
+                    item = take(msg_type, raw)
+                except RCLError:  # the context shut down meanwhile
+                    break
+                if item is None:
+                    break
+                callback(item[0], item[1])
+                taken += 1
+    except InvalidHandle:  # destroyed while shutting down
+        pass
+    return taken
+
+
+def stop_executor_threads(executor: Executor) -> None:
+    """Wait for the callbacks still running in ``executor``'s worker threads (if it has any).
+
+    Call it after spinning has stopped and before ``executor.shutdown()``: rclpy 7's
+    ``Executor.shutdown`` tests the flag it has just set instead of waiting, then destroys its
+    guard condition, which a callback still finishing then triggers.
+    """
+    pool = getattr(executor, '_executor', None)
+    if pool is not None:
+        pool.shutdown(wait=True)
