@@ -21,7 +21,6 @@ exits 1 naming the packages to install.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 import os
 import queue
@@ -36,19 +35,17 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-import rclpy
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
 from kin_ros.bag.errors import BagError
+from kin_ros.bag.playback import PlaybackClock
 from kin_ros.bag.qos_yaml import profile_to_qos, replay_profile
 from kin_ros.bag.reader import iter_records, message_class, summary
-from kin_ros.ros.runtime import init_ros
+from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 
 __all__ = ['McapReplay', 'ReplayConfig', 'ReplayError', 'main', 'match_topic',
            'parse_command_line', 'resolve_topics']
@@ -77,13 +74,13 @@ class ReplayConfig:
     wait_timeout: float = 30.0
 
 
-class ReplayError(Exception):
+class ReplayError(UsageError):
     """The command line asks for something the recording cannot give (one line, exit 2)."""
 
 
 def parse_command_line(argv: Sequence[str]) -> ReplayConfig:
     """Parse the non-ROS arguments of ``mcap_replay``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='mcap_replay', description='Play an MCAP recording back with its timing and QoS.')
     parser.add_argument('path', help='a .mcap file or a rosbag2 bag directory')
     parser.add_argument('-r', '--rate', type=float, default=1.0,
@@ -110,9 +107,9 @@ def parse_command_line(argv: Sequence[str]) -> ReplayConfig:
                         '(default 30)')
     parser.add_argument('--no-progress', action='store_true', help='do not draw the progress bar')
     ns = parser.parse_args(list(argv))
-    if ns.rate < 0:
-        parser.error('--rate must be >= 0')
-    if ns.start_offset < 0 or ns.delay < 0 or ns.clock < 0 or ns.wait_timeout < 0:
+    if not 0 <= ns.rate < float('inf'):
+        parser.error('--rate must be a number >= 0')
+    if not min(ns.start_offset, ns.delay, ns.clock, ns.wait_timeout) >= 0:
         parser.error('--start-offset, --delay, --clock and --wait-timeout must be >= 0')
     remap = {}
     for rule in ns.remap:
@@ -216,7 +213,7 @@ class _Reader(threading.Thread):
 
 
 class McapReplay(Node):
-    """Publishers, the ``~/pause`` service, the ``rate`` parameter and the playback clock."""
+    """Publishers, the ``~/pause`` service and the ``rate`` parameter over a ``PlaybackClock``."""
 
     def __init__(self, config: ReplayConfig):
         super().__init__('mcap_replay')
@@ -247,12 +244,8 @@ class McapReplay(Node):
             types = ', '.join(sorted(self.missing_types))
             raise BagError(f'nothing to play: no recorded type is installed; install '
                            f'{", ".join(packages)} (types {types})', config.path)
-        self._lock = threading.Condition()
-        self._paused = config.start_paused
-        self._rate = config.rate
-        self._anchor: tuple[float, int] | None = None  # (monotonic s, bag time ns)
-        self.bag_time_ns = self.info.start_ns
-        self.idle_hook = None  # called about every 0.1 s while paused (the progress bar)
+        self.clock = PlaybackClock(self.info.start_ns, start_offset_s=config.start_offset,
+                                   rate=config.rate, paused=config.start_paused)
         self.declare_parameter('rate', config.rate, ParameterDescriptor(
             type=ParameterType.PARAMETER_DOUBLE,
             description='playback speed factor; 0 plays as fast as possible',
@@ -268,7 +261,7 @@ class McapReplay(Node):
 
     def topics_that_publish(self) -> list[str]:
         """Return the topics that will publish at least one message (after the start offset)."""
-        start_ns = self.info.start_ns + int(self.config.start_offset * 1e9)
+        start_ns = self.clock.start_ns
         out = []
         for name in self.publishers_by_topic:
             topic = self.info.topics[name]
@@ -321,98 +314,31 @@ class McapReplay(Node):
         return response
 
     @property
-    def unthrottled(self) -> bool:
-        """Whether messages go out as fast as possible now (rate 0 and not paused)."""
-        return self._rate == 0 and not self._paused
-
-    @property
     def paused(self) -> bool:
         """Whether playback is paused."""
-        return self._paused
+        return self.clock.paused
 
     @property
     def rate(self) -> float:
         """Return the current speed factor (0: as fast as possible)."""
-        return self._rate
+        return self.clock.rate
 
     def set_paused(self, paused: bool) -> None:
-        """Pause or resume; timing continues from the current recording time."""
-        with self._lock:
-            self._paused = paused
-            self._anchor = None
-            self._lock.notify_all()
+        """Pause or resume; timing continues from the recording time reached."""
+        self.clock.set_paused(paused)
 
     def toggle_pause(self) -> None:
         """Flip between paused and playing."""
-        self.set_paused(not self._paused)
+        self.clock.toggle_pause()
 
     def set_rate(self, rate: float) -> None:
-        """Change the speed factor from the current recording time on."""
-        with self._lock:
-            self._rate = rate
-            self._anchor = None
-            self._lock.notify_all()
-
-    def current_bag_time_ns(self) -> int:
-        """Return the recording time now: advancing while playing, frozen while paused."""
-        with self._lock:
-            if self._paused or self._anchor is None or self._rate == 0:
-                return self.bag_time_ns
-            wall0, bag0 = self._anchor
-            return max(self.bag_time_ns, bag0 + int((time.monotonic() - wall0) * 1e9 * self._rate))
+        """Change the speed factor from the recording time reached on."""
+        self.clock.set_rate(rate)
 
     def _publish_clock(self) -> None:
         msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(self.current_bag_time_ns(), 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(self.clock.now_ns(), 1_000_000_000)
         self._clock_pub.publish(msg)
-
-    # -- timing ---------------------------------------------------------------------------------
-    def wait_until(self, log_time_ns: int, stop: threading.Event) -> bool:
-        """Sleep until ``log_time_ns`` is due (honouring pause and rate); False when stopping."""
-        while not stop.is_set():
-            with self._lock:
-                if self._paused:
-                    self._lock.wait(0.1)
-                    idle = self.idle_hook
-                else:
-                    idle = None
-            if idle is not None:
-                idle()
-                continue
-            with self._lock:
-                if self._paused:
-                    continue
-                if self._rate == 0:
-                    self.bag_time_ns = log_time_ns
-                    return True
-                if self._anchor is None:
-                    self._anchor = (time.monotonic(), max(self.bag_time_ns, 0))
-                    if log_time_ns < self._anchor[1]:
-                        self._anchor = (self._anchor[0], log_time_ns)
-                wall0, bag0 = self._anchor
-                rate = self._rate
-            due = wall0 + (log_time_ns - bag0) / 1e9 / rate
-            remaining = due - time.monotonic()
-            if remaining <= 0:
-                self.bag_time_ns = log_time_ns
-                return True
-            if remaining > 0.05:
-                with self._lock:
-                    self._lock.wait(remaining - 0.02)
-                continue
-            time.sleep(remaining)
-            with self._lock:
-                if self._anchor is None or self._paused:
-                    continue
-            self.bag_time_ns = log_time_ns
-            return True
-        return False
-
-    def restart_timing(self, bag_time_ns: int) -> None:
-        """Start the timing over at ``bag_time_ns`` (at a loop or after a seek)."""
-        with self._lock:
-            self.bag_time_ns = bag_time_ns
-            self._anchor = None
 
 
 class _Progress:
@@ -433,7 +359,7 @@ class _Progress:
         self.last = now
         info = self.node.info
         total = max(info.duration_ns, 1)
-        done = min(max(self.node.bag_time_ns - info.start_ns, 0), total)
+        done = min(max(self.node.clock.played_ns - info.start_ns, 0), total)
         width = 30
         filled = int(width * done / total)
         state = 'paused' if self.node.paused else 'playing'
@@ -488,16 +414,14 @@ class _Keyboard(threading.Thread):
 def play(node: McapReplay, stop: threading.Event) -> int:
     """Publish the recording; return the number of messages published."""
     config = node.config
-    info = node.info
     topics = list(node.publishers_by_topic)
     if not topics:
         return 0
-    start_ns = info.start_ns + int(config.start_offset * 1e9)
+    clock = node.clock
     reader = _Reader(config.path, topics, config.loop)
     reader.start()
     progress = _Progress(node, config.progress)
-    node.idle_hook = progress.update
-    node.restart_timing(start_ns)
+    clock.restart()
     publishers = node.publishers_by_topic
     publish = {topic: pub.publish for topic, pub in publishers.items()}
     latched = node.latched
@@ -511,16 +435,16 @@ def play(node: McapReplay, stop: threading.Event) -> int:
             if item is _END:
                 break
             if item is _LOOP:
-                node.restart_timing(start_ns)
+                clock.restart()
                 continue
             for topic, data, log_time in item:
-                if log_time < start_ns:
+                if clock.is_before_start(log_time):
                     if topic in latched:
                         publish[topic](data)  # what a late joiner would have latched
                     continue
-                if node.unthrottled:
-                    node.bag_time_ns = log_time
-                elif not node.wait_until(log_time, stop):
+                if clock.unthrottled:
+                    clock.played(log_time)
+                elif not clock.wait_until(log_time, stop, update):
                     break
                 publish[topic](data)
                 progress.count += 1
@@ -544,27 +468,19 @@ def play(node: McapReplay, stop: threading.Event) -> int:
     return progress.count
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run ``mcap_replay``."""
-    argv = list(sys.argv if args is None else args)
-    # Our own FROM:=TO remaps look like ROS 1 remap rules to rclpy: split at --ros-args first.
-    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
-    config = parse_command_line(argv[1:cut])
-    init_ros(argv[:1] + argv[cut:])  # Ctrl-C raises KeyboardInterrupt in the playing thread
-    node = None
-    executor = MultiThreadedExecutor(num_threads=2)
-    keyboard = None
-    spinner = None
-    stop = threading.Event()
-    status = 0
-    try:
-        node = McapReplay(config)
-        executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor, stop), daemon=True)
-        spinner.start()
-        if _Keyboard.available():
-            keyboard = _Keyboard(node)
-            keyboard.start()
+def main(args: Sequence[str] | None = None) -> int:
+    """Run ``mcap_replay``: exit 0 played or interrupted, 1 unreadable, 2 bad arguments."""
+    return run('mcap_replay', args, _start, parse=parse_command_line, failures=(BagError,))
+
+
+def _start(config: ReplayConfig) -> Spin:
+    """Create the node; play in the main thread while a thread spins (services, /clock)."""
+    node = McapReplay(config)
+    keyboard = _Keyboard(node) if _Keyboard.available() else None
+    if keyboard is not None:
+        keyboard.start()
+
+    def foreground(stop: threading.Event) -> int:
         if config.wait_for_subscribers:
             node.wait_for_subscribers(config.wait_for_subscribers, stop, config.wait_timeout)
         if config.delay > 0:
@@ -573,36 +489,13 @@ def main(args: list[str] | None = None) -> None:
         count = play(node, stop)
         print(f'mcap_replay: published {count} messages from {config.path} in '
               f'{time.monotonic() - began:.3f} s', file=sys.stderr)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as err:
-        print(f'mcap_replay: {err}', file=sys.stderr)
-        status = 1
-    except (ParameterException, ReplayError) as err:
-        print(f'mcap_replay: {err}', file=sys.stderr)
-        status = 2
-    finally:
-        stop.set()
+        return 0
+
+    def finish(ending: Ending) -> None:
         if keyboard is not None:
             keyboard.restore()
-        rclpy.try_shutdown()
-        if spinner is not None:
-            spinner.join(timeout=5.0)
-        executor.shutdown(timeout_sec=2.0)
-        if node is not None:
-            node.destroy_node()
-    if status:
-        sys.exit(status)
-
-
-def _spin(executor, stop: threading.Event) -> None:
-    try:
-        executor.spin()
-    except Exception:  # noqa: BLE001 - shutting down
-        pass
-    finally:
-        stop.set()
+    return Spin([node], threads=2, foreground=foreground, on_exit=finish)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())
