@@ -137,6 +137,10 @@ class CliNode:
                 if first_seen is None and len(now[0]) > 1:
                     first_seen = stable_since - self._started
 
+    def _settle_more(self, extra: float = 2.0) -> None:
+        """Settle, with at least ``extra`` seconds more from now for the rest of the graph."""
+        self.settle(limit=time.monotonic() - self._started + extra)
+
     def wait_for(self, present: Callable[[], bool], timeout: float = GRAPH_TIMEOUT) -> bool:
         """Spin until ``present()`` (something named appeared) or ``timeout``; return it."""
         return self.spin_until(present, timeout)
@@ -172,7 +176,7 @@ class CliNode:
         """
         name = self.expand_topic(topic)
         if not self.wait_for(lambda: name in self.topic_types(), wait):
-            self.settle(limit=2.0)   # name the close topics of a fully discovered graph
+            self._settle_more()   # name the close topics of a fully discovered graph
             if name not in self.topic_types():
                 raise unknown('topic', name, self.topic_types(include_hidden=False))
         return name, self.topic_types()[name]
@@ -182,7 +186,7 @@ class CliNode:
         """Return the absolute name of a node on the graph (waiting up to ``wait`` for it)."""
         full = absolute_node_name(node_name)
         if not self.wait_for(lambda: full in self.node_names(include_hidden), wait):
-            self.settle(limit=2.0)
+            self._settle_more()
             if full not in self.node_names(include_hidden):
                 raise unknown('node', full, self.node_names())
         return full

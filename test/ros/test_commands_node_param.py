@@ -115,7 +115,7 @@ def test_param_errors_name_the_node(spawn):
     assert wait_for(lambda: 'up' in spawn.output(stuck), 60.0)
     out, wrong = cli_all(['param', 'get', '/cmd_stuck/stuck', 'use_sim_time',
                           '--service-timeout', '1'],
-                         ['param', 'dump', '/cmd_stuck/stuk', '--timeout', '1'])
+                         ['param', 'dump', '/cmd_stuck/stuk'])
     assert out.returncode == 1, out.stdout
     assert out.stderr == (
         "kin_ros param: node '/cmd_stuck/stuck' did not answer /cmd_stuck/stuck/get_parameters "

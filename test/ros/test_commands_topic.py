@@ -197,11 +197,16 @@ def test_hz_bw_list_and_info(spawn, probe):
 
     listed, info, verbose = cli_all(['topic', 'list', '-t'], ['topic', 'info', '/cmd_hz/odom'],
                                     ['topic', 'info', '/cmd_hz/odom', '-v'])
-    assert '/cmd_hz/odom [nav_msgs/msg/Odometry]\n' in listed.stdout, listed.stdout
-    assert '/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]\n' in listed.stdout
-    # Subscribed: the probe and bw. Without a daemon a command sees what it discovered in
-    # its own second or two, and a loaded machine may not have shown it everything yet.
+    # Without a daemon a command sees what it discovered in its own second or two, and a
+    # loaded machine may not have shown it everything yet: ask again until it has.
+    wanted = ['/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]', '/cmd_hz/odom [nav_msgs/msg/Odometry]',
+              '/cmd_hz/joint_states [sensor_msgs/msg/JointState]']
     for _ in range(4):
+        if set(wanted) <= set(listed.stdout.splitlines()):
+            break
+        listed = cli('topic', 'list', '-t')
+    assert set(wanted) <= set(listed.stdout.splitlines()), listed.stdout
+    for _ in range(4):     # subscribed: the probe and bw
         if info.stdout.splitlines()[2:3] == ['Subscription count: 2']:
             break
         info = cli('topic', 'info', '/cmd_hz/odom')
