@@ -12,6 +12,7 @@ from datetime import datetime, timezone
 import sys
 from typing import Callable, Sequence
 
+from kin_ros.arguments import ArgumentParser
 from kin_ros.bag.errors import BagError
 from kin_ros.commands import add_node_parser, add_param_parser, add_topic_parser
 from kin_ros.commands.common import CommandError
@@ -141,7 +142,7 @@ COMMANDS: dict[str, Callable[[argparse._SubParsersAction], None]] = {
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the ``kin_ros`` argument parser with every registered command group."""
-    parser = argparse.ArgumentParser(prog='kin_ros', description='kin_ros tools')
+    parser = ArgumentParser(prog='kin_ros', description='kin_ros tools')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for add in COMMANDS.values():
         add(sub)

@@ -24,6 +24,7 @@ import sys
 import time
 from typing import Sequence
 
+from kin_ros.arguments import ArgumentParser
 from kin_ros.dds_env import local_ros_environment
 from kin_ros.demo.children import Child, start_child, stop_children
 from kin_ros.demo.settings import DemoSettings, load_settings
@@ -48,7 +49,7 @@ def _positive(text: str) -> float:
 
 def parse_command_line(argv: Sequence[str]) -> argparse.Namespace:
     """Parse the demo's options (``--duration``, ``--output``, ``--config``, ``--live``)."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='demo', description='Two robots in one world frame: bring up, record, ask where '
         "robot1's camera sees an object in car1's frame, summarise.")
     parser.add_argument('--duration', type=_positive, default=None, metavar='SECONDS',

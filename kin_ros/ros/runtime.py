@@ -28,14 +28,13 @@ otherwise what ``Spin.foreground`` or ``Spin.on_exit`` returns.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 import os
 import signal
 import sys
 import tempfile
 import threading
-from typing import Any, Callable, NoReturn, Sequence
+from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -48,36 +47,22 @@ from rclpy.executors import (
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from kin_ros.arguments import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    EXIT_USAGE,
+    ArgumentParser,
+    UsageError,
+    split_ros_args,
+)
 from kin_ros.ros.rclpy_internals import RCLError, UnknownROSArgsError, stop_executor_threads
 
 __all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending', 'Spin',
            'UsageError', 'init_ros', 'run', 'run_node', 'spin_nodes', 'split_ros_args']
 
-EXIT_OK = 0
-#: A failure the program names (port taken, unreadable file): one line, exit status 1.
-EXIT_FAILURE = 1
-#: A bad argument or parameter: one line, exit status 2 (as argparse and ros2cli use it).
-EXIT_USAGE = 2
-
 #: Seconds between two wake-ups of a spin loop: Python runs signal handlers only between
 #: bytecodes, and a node without timers would otherwise sleep in the wait set through Ctrl-C.
 WAKE_S = 0.1
-
-
-class UsageError(ValueError):
-    """A bad argument or parameter: ``run`` prints ``NAME: <message>`` and exits 2."""
-
-
-class ArgumentParser(argparse.ArgumentParser):
-    """``argparse.ArgumentParser`` whose errors are one line on stderr, exit status 2.
-
-    ``PROG: error: MESSAGE (see PROG --help)`` instead of the usage text and the message.
-    Sub-parsers are of the same class.
-    """
-
-    def error(self, message: str) -> NoReturn:
-        """Print ``message`` in one line and exit 2."""
-        self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
 @dataclass(frozen=True)
@@ -116,29 +101,6 @@ class Spin:
 
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
-
-
-def split_ros_args(args: Sequence[str]) -> tuple[list[str], list[str]]:
-    """Split a command line (without the program name) into (own arguments, ROS arguments).
-
-    The ROS arguments are the ``--ros-args ... [--]`` blocks, markers included, as rcl reads
-    them; everything else belongs to the program.
-    """
-    own: list[str] = []
-    ros: list[str] = []
-    in_ros = False
-    for arg in args:
-        if arg == '--ros-args':
-            in_ros = True
-            ros.append(arg)
-        elif in_ros and arg == '--':
-            in_ros = False
-            ros.append(arg)
-        elif in_ros:
-            ros.append(arg)
-        else:
-            own.append(arg)
-    return own, ros
 
 
 def init_ros(args: Sequence[str] | None = None) -> None:
