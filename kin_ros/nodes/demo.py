@@ -236,7 +236,7 @@ def _report(settings: DemoSettings, edges: list) -> None:
     say(f'demo: inspect it: kin_ros bag info {out};  plot it: kin_ros bag plot {out}')
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run the demo; return 0 on success (also after Ctrl-C), 1 if a part failed."""
     opts = parse_command_line(sys.argv[1:] if args is None else args)
     try:

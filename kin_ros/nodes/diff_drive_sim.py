@@ -11,7 +11,7 @@ Example::
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Sequence
 
 from visualization_msgs.msg import Marker
 
@@ -61,7 +61,7 @@ class DiffDriveSim(VehicleSim):
         return out
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run ``diff_drive_sim`` (exit status 2 on invalid parameters)."""
     return run_node(DiffDriveSim, args, 'diff_drive_sim')
 

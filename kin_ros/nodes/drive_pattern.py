@@ -219,7 +219,7 @@ class DrivePattern(Node):
         self._publish(*cmd, now)
 
 
-def main(args: list[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Run ``drive_pattern`` (exit status 2 on invalid parameters)."""
     return run_node(DrivePattern, args, 'drive_pattern')
 
