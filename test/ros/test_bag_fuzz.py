@@ -43,12 +43,15 @@ SEED = 14
 CASES = 240
 CASE_TIMEOUT_S = 10
 S = 1_000_000_000
+# rclpy leaves CDR padding bytes uninitialised, so the file would differ from run to run (and
+# with it every damage position). With these lengths the strings end 8-byte aligned: no padding.
+FRAMES = ('odm', 'base_link_0')
 
 
 def _odom(i: int) -> bytes:
     m = Odometry()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(S + i * 10_000_000, S)
-    m.header.frame_id, m.child_frame_id = 'odom', 'base_link'
+    m.header.frame_id, m.child_frame_id = FRAMES
     m.pose.pose.position.x = 0.01 * i
     m.pose.pose.orientation.w = 1.0
     return serialize_message(m)
@@ -57,7 +60,7 @@ def _odom(i: int) -> bytes:
 def _tf(i: int) -> bytes:
     m = TransformStamped()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(S + i * 10_000_000, S)
-    m.header.frame_id, m.child_frame_id = 'odom', 'base_link'
+    m.header.frame_id, m.child_frame_id = FRAMES
     m.transform.translation.x = 0.01 * i
     m.transform.rotation.w = 1.0
     return serialize_message(m)
@@ -67,7 +70,7 @@ def _tf(i: int) -> bytes:
 def original(tmp_path_factory):
     """Return the undamaged file's bytes, and where each message and channel lives in it."""
     path = tmp_path_factory.mktemp('fuzz') / 'run.mcap'
-    with BagWriter(path, compression='zstd') as w:
+    with BagWriter(path, compression='zstd', ros_distro='jazzy') as w:   # same bytes anywhere
         w.add_topic('/odom', 'nav_msgs/msg/Odometry')
         w.add_topic('/kin/tf', 'geometry_msgs/msg/TransformStamped')
         for i in range(240):
