@@ -488,7 +488,9 @@ class McapFile:
             summary_schemas, summary_channels = layout.schemas, layout.channels
             fresh = Layout(header=self.header, size=self.size, complete=True,
                            why_not_indexed=why)
-            self._scan(fresh)
+            summary_start, _, footer_start = footer
+            self._scan(fresh, summary_start if self.header_end < summary_start <= footer_start
+                       else footer_start)
             # Channels defined only in a lost chunk are still known from a readable summary.
             for sid, s in summary_schemas.items():
                 fresh.schemas.setdefault(sid, s)
@@ -569,7 +571,17 @@ class McapFile:
             raise Damaged('metadata index points at no metadata record')
         return _parse_metadata(_Cursor(self.buf, offset + 9, offset + length))
 
-    def _scan(self, layout: Layout) -> None:
+    def _ends_data(self, opcode: int, length: int, stop: int, data_end: int | None) -> bool:
+        """Whether a data end (or footer) record here really ends the data section.
+
+        Damage can make any two bytes look like one: it must have its fixed length and be where
+        the footer says the data section ends (a footer: just before the closing magic).
+        """
+        if opcode == OP_FOOTER:
+            return length == 20 and stop == self.size - len(MAGIC)
+        return length == 4 and (data_end is None or stop == data_end)
+
+    def _scan(self, layout: Layout, data_end: int | None = None) -> None:
         """Walk the data section record by record, resynchronising on chunks past damage.
 
         When a record does not parse, the damage may have begun in the length field of the
@@ -597,9 +609,12 @@ class McapFile:
                 problem = 'unreadable bytes'
             elif stop > size:
                 problem = f'the last record ({op_name(opcode)}) is cut off'
-            elif opcode in (OP_DATA_END, OP_FOOTER):
+            elif opcode in (OP_DATA_END, OP_FOOTER) and self._ends_data(opcode, length, stop,
+                                                                         data_end):
                 layout.end_offset = stop
                 break  # the summary section follows: its records repeat what we have
+            elif opcode in (OP_DATA_END, OP_FOOTER):
+                problem = f'a misplaced {op_name(opcode)} record'
             else:
                 try:
                     c = _Cursor(buf, pos + 9, stop)
