@@ -8,8 +8,8 @@ when called.
 
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.reader import BagSummary, BagWarning, TopicSummary, read_messages, summary
-from kin_ros.bag.schema import message_definition, schema_for, type_hash
 from kin_ros.bag.writer import BagWriter
+from kin_ros.interfaces.definitions import message_definition, schema_for, type_hash
 
 __all__ = ['BagError', 'BagSummary', 'BagWarning', 'BagWriter', 'TopicSummary',
            'buffer_from_bag', 'message_definition', 'read_messages', 'schema_for', 'summary',

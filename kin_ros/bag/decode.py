@@ -21,15 +21,14 @@ r"""Per-channel message decoders for recordings: built lazily, an undecodable ch
 
 from __future__ import annotations
 
-import importlib
 import re
-import sys
 from typing import Any, Callable
 
 from kin_ros.bag.mcapfile import Channel, Schema
-from kin_ros.bag.schema import DELIMITER, MESSAGE_ENCODING, msg_text, split_type_name
+from kin_ros.interfaces.definitions import DELIMITER, MESSAGE_ENCODING, msg_text
+from kin_ros.interfaces.errors import InterfaceError
+from kin_ros.interfaces.types import message_class, split_type_name
 
-_SERVICE_SUFFIXES = ('_Event', '_Request', '_Response')
 _SRV_HEAD = re.compile(r'^=+\n(SRV|IDL): *(\S+)\n')
 # service_msgs/msg/ServiceEventInfo.msg and builtin_interfaces/msg/Time.msg of ROS 2 Jazzy
 # (comments dropped), for when service_msgs is not installed.
@@ -44,29 +43,11 @@ class Undecodable(Exception):
     """A channel's messages cannot be decoded here; the text says why and what to install."""
 
 
-def message_class(type_name: str):
-    """Return the installed Python class of ``pkg/msg/Type`` (or ``pkg/srv/Name_Event``)."""
-    try:
-        package, namespace, name = split_type_name(type_name)
-        if package in sys.stdlib_module_names or namespace not in ('msg', 'srv', 'action'):
-            return None   # a name read from a file never imports a standard module
-        module = importlib.import_module(f'{package}.{namespace}')
-    except Exception:  # noqa: BLE001 - BagError, ImportError, broken packages
-        return None
-    cls = getattr(module, name, None)
-    if cls is None and namespace == 'srv':
-        for suffix in _SERVICE_SUFFIXES:
-            if name.endswith(suffix):
-                service = getattr(module, name[:-len(suffix)], None)
-                cls = getattr(service, suffix[1:], None) if service is not None else None
-                break
-    return cls if isinstance(cls, type) else None
-
-
 def _installed(type_name: str) -> Callable[[bytes], Any] | None:
-    cls = message_class(type_name)
-    if cls is None:
-        return None
+    try:
+        cls = message_class(type_name)
+    except InterfaceError:
+        return None   # not installed, or not a type name: decoded from the file, if at all
     from rclpy.serialization import deserialize_message
 
     def decode(data: bytes, _cls=cls) -> Any:

@@ -24,12 +24,15 @@ from typing import Iterable
 
 from kin_ros.bag.qos_yaml import INFINITE, parse_qos_profiles
 from kin_ros.bag.reader import iter_records
-from kin_ros.bag.schema import schema_for
 from kin_ros.bag.writer import BagWriter
+from kin_ros.interfaces.definitions import schema_for
+from kin_ros.interfaces.topics import (
+    LEGACY_TF_STATIC_TOPIC,
+    LEGACY_TF_TOPIC,
+    TF_DEPTH,
+    TF_STATIC_BROADCASTER_DEPTH,
+)
 
-#: kin_ros's transform topics before it moved to /tf and /tf_static (one TransformStamped each).
-LEGACY_TF_TOPIC = '/kin/tf'
-LEGACY_TF_STATIC_TOPIC = '/kin/tf_static'
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
 TRANSFORM_STAMPED = 'geometry_msgs/msg/TransformStamped'
 CDR_LE_HEADER = b'\x00\x01\x00\x00'
@@ -42,8 +45,8 @@ def _profile(depth: int, durability: str) -> dict:
             'avoid_ros_namespace_conventions': False}
 
 
-TF_PROFILE = _profile(100, 'volatile')
-TF_STATIC_PROFILE = _profile(1, 'transient_local')
+TF_PROFILE = _profile(TF_DEPTH, 'volatile')
+TF_STATIC_PROFILE = _profile(TF_STATIC_BROADCASTER_DEPTH, 'transient_local')
 
 
 class _CdrWriter:

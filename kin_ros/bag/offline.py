@@ -21,16 +21,10 @@ import numpy as np
 
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.reader import read_messages, summary
-from kin_ros.ros.conversions import from_transform_stamped
+from kin_ros.interfaces.fields import from_transform_stamped
+from kin_ros.interfaces.topics import TRANSFORM_TOPICS, is_static_transform_topic
 from kin_ros.tree import TransformBuffer
 
-TF2_TOPIC = '/tf'
-TF2_STATIC_TOPIC = '/tf_static'
-#: Where kin_ros published transforms before it moved to /tf (one TransformStamped each);
-#: recordings made then still read.
-LEGACY_TF_TOPIC = '/kin/tf'
-LEGACY_TF_STATIC_TOPIC = '/kin/tf_static'
-TRANSFORM_TOPICS = (TF2_TOPIC, TF2_STATIC_TOPIC, LEGACY_TF_TOPIC, LEGACY_TF_STATIC_TOPIC)
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 
 
@@ -55,10 +49,6 @@ class Trajectory:
 
     def __len__(self) -> int:
         return len(self.t)
-
-
-def _is_static(topic: str) -> bool:
-    return topic.endswith('tf_static')
 
 
 def transforms_in(path: str | os.PathLike, topics: Iterable[str] | None = None):
@@ -96,7 +86,8 @@ def buffer_from_bag(path: str | os.PathLike, topics: Iterable[str] | None = None
     for topic, T, parent, child, stamp_ns, _ in transforms_in(path, topics):
         try:
             accepted = buffer.set_transform(T, parent=parent, child=child, stamp_ns=stamp_ns,
-                                            static=_is_static(topic), authority=str(path))
+                                            static=is_static_transform_topic(topic),
+                                            authority=str(path))
         except (ValueError, TypeError):
             accepted = False   # bad frame names or stamps: refused, as tf2 refuses them live
         if not accepted:

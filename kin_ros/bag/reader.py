@@ -29,7 +29,7 @@ import warnings
 
 import yaml
 
-from kin_ros.bag.decode import Undecodable, decoder_for, message_class, type_of
+from kin_ros.bag.decode import Undecodable, decoder_for, type_of
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.mcapfile import (
     Channel,
@@ -41,10 +41,10 @@ from kin_ros.bag.mcapfile import (
 )
 from kin_ros.bag.metadata import read_metadata_yaml, validate
 from kin_ros.bag.qos_yaml import parse_qos_profiles
-from kin_ros.bag.schema import PROFILE
+from kin_ros.interfaces.definitions import PROFILE
 
 __all__ = ['BagSummary', 'BagWarning', 'TopicSummary', 'bag_files', 'iter_records',
-           'message_class', 'read_messages', 'summary']
+           'read_messages', 'summary']
 
 _SQLITE_HINT = ('a sqlite3 (.db3) rosbag2 bag, not MCAP: kin_ros reads MCAP only; convert it on '
                 'a full ROS 2 install with `ros2 bag convert -i BAG -o out.yaml` (out.yaml: '

@@ -29,7 +29,8 @@ from mcap.writer import CompressionType, IndexType, Writer
 from kin_ros.bag import metadata as bag_metadata
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.qos_yaml import dump_qos_profiles
-from kin_ros.bag.schema import MESSAGE_ENCODING, PROFILE, schema_for
+from kin_ros.interfaces.definitions import MESSAGE_ENCODING, PROFILE, schema_for
+from kin_ros.interfaces.errors import InterfaceError
 
 LIBRARY = 'kin_ros mcap writer (rosbag2 Jazzy layout)'
 _TIME_MAX = 2**63 - 1
@@ -135,7 +136,10 @@ class BagWriter:
             if topic in self._channels:
                 return topic
             if schema_data is None:
-                schema = schema_for(type_name)
+                try:
+                    schema = schema_for(type_name)
+                except InterfaceError as err:   # not installed: the one error type of bag I/O
+                    raise BagError(f'cannot record {topic}: {err}') from None
                 schema_name, schema_encoding, schema_data = (
                     schema.name, schema.encoding, schema.data)
                 type_hash = type_hash or schema.type_hash

@@ -31,6 +31,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from kin_ros.commands.common import CommandError, absolute_node_name, unknown
+from kin_ros.interfaces.qos import adapt_to_offers
 from kin_ros.ros.rclpy_internals import drain
 
 __all__ = ['CliNode', 'Drain', 'received_ns', 'qos_from_args', 'adapt_qos', 'DEFAULT_SPIN_TIME',
@@ -261,13 +262,4 @@ def adapt_qos(cli: CliNode, topic: str, args: argparse.Namespace) -> QoSProfile:
     profile = qos_from_args(args)
     if _explicit(args):
         return profile
-    infos = cli.node.get_publishers_info_by_topic(topic)
-    if not infos:
-        return profile
-    profile.reliability = (ReliabilityPolicy.RELIABLE if all(
-        i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        else ReliabilityPolicy.BEST_EFFORT)
-    profile.durability = (DurabilityPolicy.TRANSIENT_LOCAL if all(
-        i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        else DurabilityPolicy.VOLATILE)
-    return profile
+    return adapt_to_offers(cli.node.get_publishers_info_by_topic(topic), profile) or profile

@@ -30,6 +30,9 @@ import numpy as np
 from rosidl_parser import definition as idl
 import yaml
 
+from kin_ros.interfaces.errors import InterfaceError, MessageValueError, UnknownTypeError
+from kin_ros.interfaces.types import message_class, type_name_of
+
 __all__ = ['InterfaceError', 'UnknownTypeError', 'MessageValueError', 'get_message_class',
            'type_name_of', 'message_to_ordereddict', 'message_to_yaml', 'message_to_csv',
            'set_message_fields', 'message_from_yaml', 'select_field', 'message_fields',
@@ -39,69 +42,8 @@ __all__ = ['InterfaceError', 'UnknownTypeError', 'MessageValueError', 'get_messa
 DEFAULT_TRUNCATE_LENGTH = 128
 
 
-class InterfaceError(ValueError):
-    """A message type or message value problem, with a one-line message for the user."""
-
-
-class UnknownTypeError(InterfaceError):
-    """A message type that is not installed (or not a valid ``pkg/msg/Type`` name)."""
-
-
-class MessageValueError(InterfaceError):
-    """YAML that does not fit the message type; ``field`` is the dotted path of the culprit."""
-
-    def __init__(self, field: str, problem: str):
-        super().__init__(f"field '{field}': {problem}" if field else problem)
-        self.field = field
-        self.problem = problem
-
-
-# --- Types -------------------------------------------------------------------------------------
-
-def _split_type(type_name: str) -> tuple[str, str, str]:
-    parts = type_name.strip().split('/')
-    if len(parts) == 2:
-        parts = [parts[0], 'msg', parts[1]]
-    if len(parts) != 3 or not all(parts) or parts[1] != 'msg':
-        raise UnknownTypeError(f"invalid message type '{type_name}': expected pkg/msg/Type, "
-                               'e.g. geometry_msgs/msg/Twist')
-    return parts[0], parts[1], parts[2]
-
-
-def _message_names(module: Any) -> list[str]:
-    return sorted(n for n in dir(module) if not n.startswith('_')
-                  and hasattr(getattr(module, n), 'get_fields_and_field_types'))
-
-
-def get_message_class(type_name: str) -> type:
-    """Return the installed Python class of ``pkg/msg/Type`` (or ``pkg/Type``).
-
-    Raises ``UnknownTypeError`` naming what is missing: the package, or the message (with the
-    close names the package does have).
-    """
-    package, kind, name = _split_type(type_name)
-    try:
-        module = importlib.import_module(f'{package}.{kind}')
-    except ImportError:
-        raise UnknownTypeError(
-            f"message type '{type_name}' is not installed: no Python package '{package}' "
-            f"(pip install ros-jazzy-{package.replace('_', '-')}, or source its workspace)"
-        ) from None
-    cls = getattr(module, name, None)
-    if cls is None or not hasattr(cls, 'get_fields_and_field_types'):
-        names = _message_names(module)
-        close = difflib.get_close_matches(name, names, n=3, cutoff=0.5)
-        hint = f" (did you mean {', '.join(f'{package}/msg/{c}' for c in close)}?)" \
-            if close else ''
-        raise UnknownTypeError(f"message type '{type_name}' is not installed: {package} has "
-                               f"no message '{name}'{hint}")
-    return cls
-
-
-def type_name_of(msg_or_cls: Any) -> str:
-    """Return ``pkg/msg/Type`` of a message or message class."""
-    cls = msg_or_cls if isinstance(msg_or_cls, type) else type(msg_or_cls)
-    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+#: ros2cli's name (rosidl_runtime_py's ``get_message``) of the one ``message_class``.
+get_message_class = message_class
 
 
 _FIELDS: dict[type, list[tuple[str, Any]]] = {}

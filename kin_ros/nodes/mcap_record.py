@@ -21,13 +21,16 @@ import time
 from typing import Sequence
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.qos_yaml import qos_to_dict
-from kin_ros.bag.reader import message_class
-from kin_ros.bag.schema import message_definition
 from kin_ros.bag.writer import BagWriter
+from kin_ros.interfaces.definitions import message_definition
+from kin_ros.interfaces.discovery import TopicDiscovery
+from kin_ros.interfaces.errors import InterfaceError
+from kin_ros.interfaces.qos import adapt_to_offers
+from kin_ros.interfaces.types import message_class
 from kin_ros.ros.rclpy_internals import drain
 from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 
@@ -93,17 +96,12 @@ def parse_command_line(argv: Sequence[str]) -> RecordConfig:
                         include_hidden=ns.include_hidden_topics)
 
 
-def request_qos(offers: list[QoSProfile]) -> QoSProfile:
-    """Return the subscription QoS that matches every offer (rosbag2's adapt_request_to_offers)."""
-    reliable = bool(offers) and all(
-        o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
-    latched = bool(offers) and all(
-        o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                    else DurabilityPolicy.VOLATILE))
+def request_qos(offers: list[QoSProfile]) -> QoSProfile | None:
+    """Return the subscription QoS that matches every offer (rosbag2's adapt_request_to_offers).
+
+    Keep-last ``SUBSCRIPTION_DEPTH``; None without an offer.
+    """
+    return adapt_to_offers(offers, depth=SUBSCRIPTION_DEPTH)
 
 
 def _hidden(topic: str) -> bool:
@@ -122,6 +120,7 @@ class McapRecorder(Node):
         self._skipped: set[str] = set()
         self._started = time.monotonic()
         self._status_tty = sys.stderr.isatty()
+        self._graph = TopicDiscovery(self, self._wanted)
         self._discovery = self.create_timer(DISCOVERY_PERIOD, self.discover)
         self.create_timer(FLUSH_PERIOD, self.writer.maybe_flush)
         if config.status_period > 0:
@@ -137,30 +136,22 @@ class McapRecorder(Node):
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._recorded or topic in self._skipped or not self._wanted(topic):
-                continue
+        # A topic with only subscribers so far is not offered: it waits for a publisher's offer.
+        for offer in self._graph.poll(self._recorded.keys() | self._skipped).offers:
+            topic, types = offer.name, offer.types
             type_name = types[0]
             if len(types) > 1:
-                self.get_logger().warning(f'{topic} has several types {types}; recording '
-                                          f'{type_name}')
-            cls = message_class(type_name)
-            if cls is None:
-                self._skip(topic, f'its type {type_name} is not installed')
-                continue
+                self.get_logger().warning(f'{topic} has several types {list(types)}; '
+                                          f'recording {type_name}')
             try:
+                cls = message_class(type_name)
                 message_definition(type_name)
-            except BagError as err:
+            except InterfaceError as err:
                 self._skip(topic, str(err))
                 continue
-            infos = self.get_publishers_info_by_topic(topic)
-            if not infos:
-                continue  # only subscribers so far: wait for a publisher's offer
-            offers = [info.qos_profile for info in infos]
-            type_hash = str(getattr(infos[0], 'topic_type_hash', '') or '') or None
+            offers = offer.offers
             self.writer.add_topic(topic, type_name, [qos_to_dict(o) for o in offers],
-                                  type_hash if type_hash and type_hash.startswith('RIHS')
-                                  else None)
+                                  offer.type_hash)
             self._recorded[topic] = self.create_subscription(
                 cls, topic, self._callback(topic), request_qos(offers), raw=True)
             self.get_logger().info(f'subscribed {topic} [{type_name}]')

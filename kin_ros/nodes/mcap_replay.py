@@ -44,7 +44,9 @@ from std_srvs.srv import SetBool
 from kin_ros.bag.errors import BagError
 from kin_ros.bag.playback import PlaybackClock
 from kin_ros.bag.qos_yaml import profile_to_qos, replay_profile
-from kin_ros.bag.reader import iter_records, message_class, summary
+from kin_ros.bag.reader import iter_records, summary
+from kin_ros.interfaces.errors import InterfaceError
+from kin_ros.interfaces.types import message_class
 from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 
 __all__ = ['McapReplay', 'ReplayConfig', 'ReplayError', 'main', 'match_topic',
@@ -226,8 +228,9 @@ class McapReplay(Node):
         for name, topic in sorted(self.info.topics.items()):
             if wanted is not None and name not in wanted:
                 continue
-            cls = message_class(topic.type)
-            if cls is None:
+            try:
+                cls = message_class(topic.type)
+            except InterfaceError:
                 self.missing_types.setdefault(topic.type, []).append(name)
                 self.get_logger().warning(
                     f'not playing {name}: type {topic.type} is not installed (rclpy can only '

@@ -1,32 +1,36 @@
 """The ROS side of the Foxglove bridge: discover topics, subscribe raw, forward the CDR bytes.
 
-``FoxgloveBridgeCore`` polls the graph (``discover``), and for each selected topic with at
-least one publisher creates a raw subscription (no deserialisation) with QoS matched to the
-publishers (``subscription_qos``) and a ``LiveServer`` channel whose schema is
-``kin_ros.bag.schema.message_definition`` of the topic's type (the same text the MCAP writer
-stores). Transient-local topics (``/tf_static``) become latched channels, so a client that
-connects late still receives them. A topic whose publishers are all gone is unadvertised.
+``FoxgloveBridgeCore`` polls the graph (``discover``, through
+``kin_ros.interfaces.discovery``), and for each selected topic with at least one publisher
+creates a raw subscription (no deserialisation) with QoS matched to the publishers
+(``subscription_qos``) and a ``LiveServer`` channel whose schema is
+``kin_ros.interfaces.definitions.message_definition`` of the topic's type (the same text the
+MCAP writer stores). Transient-local topics (``/tf_static``) become latched channels, so a
+client that connects late still receives them. A topic whose publishers are all gone is
+unadvertised.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-import importlib
 import re
 from typing import Callable, Iterable
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from kin_ros.bag.errors import BagError
-from kin_ros.bag.schema import message_definition
+from kin_ros.interfaces.definitions import message_definition
+from kin_ros.interfaces.discovery import TopicDiscovery
+from kin_ros.interfaces.errors import InterfaceError
+from kin_ros.interfaces.qos import adapt_to_offers
+from kin_ros.interfaces.topics import TF_STATIC_DEPTH
+from kin_ros.interfaces.types import message_class
 from kin_ros.live.server import LiveChannel, LiveServer
-from kin_ros.ros.qos import TF_STATIC_DEPTH
 
 __all__ = ['BridgeConfig', 'TopicFilter', 'FoxgloveBridgeCore', 'subscription_qos',
-           'message_class', 'VOLATILE_DEPTH', 'LATCHED_DEPTH']
+           'VOLATILE_DEPTH', 'LATCHED_DEPTH']
 
 #: Keep-last depth of the subscription to a volatile topic (messages).
 VOLATILE_DEPTH = 100
@@ -81,29 +85,7 @@ def subscription_qos(publishers: Iterable[TopicEndpointInfo]) -> QoSProfile | No
     local if all are (else volatile). The depth is ``LATCHED_DEPTH`` for transient-local topics,
     so that every kept message of a writer arrives, else ``VOLATILE_DEPTH``.
     """
-    infos = list(publishers)
-    if not infos:
-        return None
-    reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-    latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=LATCHED_DEPTH if latched else VOLATILE_DEPTH,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-
-def message_class(type_name: str) -> type:
-    """Import the message class of ``pkg/msg/Type``; raise ValueError naming the package."""
-    parts = type_name.split('/')
-    if len(parts) != 3:
-        raise ValueError(f'{type_name!r} is not a ROS 2 type name pkg/msg/Type')
-    package, namespace, name = parts
-    try:
-        return getattr(importlib.import_module(f'{package}.{namespace}'), name)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f'message type {type_name} is not importable: install the Python '
-                         f'package of {package}') from exc
+    return adapt_to_offers(publishers, depth=VOLATILE_DEPTH, latched_depth=LATCHED_DEPTH)
 
 
 @dataclass
@@ -130,6 +112,7 @@ class FoxgloveBridgeCore:
         self._info = node.get_logger().info
         self._bridged: dict[str, _Bridged] = {}
         self._skipped: set[str] = set()
+        self._discovery = TopicDiscovery(node, topic_filter.accepts)
 
     def bridged_topics(self) -> list[str]:
         """Return the topics being forwarded, sorted."""
@@ -137,34 +120,30 @@ class FoxgloveBridgeCore:
 
     def discover(self) -> None:
         """Bridge new topics that have publishers; unadvertise those that lost them all."""
-        present = {}
-        for topic, types in self.node.get_topic_names_and_types():
-            if self.filter.accepts(topic):
-                present[topic] = types
-        for topic in list(self._bridged):
-            if topic not in present or self.node.count_publishers(topic) == 0:
-                self._unbridge(topic)
-        for topic, types in present.items():
-            if topic in self._bridged:
+        change = self._discovery.poll(self._bridged, report_lost=True)
+        for topic in change.lost:
+            self._unbridge(topic)
+        for offer in change.offers:
+            if len(offer.types) != 1:
+                self._skip(offer.name, f'{offer.name} carries several types '
+                           f'{list(offer.types)}: not forwarded')
                 continue
-            if len(types) != 1:
-                self._skip(topic, f'{topic} carries several types {types}: not forwarded')
-                continue
-            self._bridge(topic, types[0])
+            self._bridge(offer.name, offer.types[0], offer.publishers)
 
     def _skip(self, topic: str, reason: str) -> None:
         if topic not in self._skipped:
             self._skipped.add(topic)
             self._warn(reason)
 
-    def _bridge(self, topic: str, type_name: str) -> None:
-        qos = subscription_qos(self.node.get_publishers_info_by_topic(topic))
+    def _bridge(self, topic: str, type_name: str, publishers: Iterable[TopicEndpointInfo]
+                ) -> None:
+        qos = subscription_qos(publishers)
         if qos is None:
             return
         try:
             definition = message_definition(type_name)
             msg_type = message_class(type_name)
-        except (BagError, ValueError) as exc:
+        except InterfaceError as exc:
             self._skip(topic, f'{topic} ({type_name}) not forwarded: {exc}')
             return
         latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL

@@ -1,4 +1,4 @@
-"""QoS profiles and topic names of the transform transport (the one place they are defined).
+"""QoS profiles of the transform transport (names and depths: ``kin_ros.interfaces.topics``).
 
 Transforms travel as ``tf2_msgs/msg/TFMessage`` on ``/tf`` and ``/tf_static`` with tf2_ros's
 QoS, so tf2_ros nodes (rviz2, robot_state_publisher, ``tf2_echo``) and kin_ros see each other:
@@ -17,19 +17,16 @@ The names are absolute, as tf2_ros's are; ``--ros-args -r /tf:=/robot/tf`` remap
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from kin_ros.interfaces.topics import (
+    TF_DEPTH,
+    TF_STATIC_BROADCASTER_DEPTH,
+    TF_STATIC_DEPTH,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+)
+
 __all__ = ['TF_TOPIC', 'TF_STATIC_TOPIC', 'TF_DEPTH', 'TF_STATIC_DEPTH',
            'TF_STATIC_BROADCASTER_DEPTH', 'tf_qos', 'tf_static_qos']
-
-TF_TOPIC = '/tf'
-TF_STATIC_TOPIC = '/tf_static'
-#: Keep-last depth of ``/tf``, publishers and subscribers (messages, each a ``TFMessage``).
-TF_DEPTH = 100
-#: Keep-last depth of a ``/tf_static`` subscriber (tf2_ros's listener): a late joiner gets one
-#: latched message from each static broadcaster, up to this many at once.
-TF_STATIC_DEPTH = 100
-#: Keep-last depth of a ``/tf_static`` publisher: its one latest message holds every static
-#: transform it sends.
-TF_STATIC_BROADCASTER_DEPTH = 1
 
 
 def tf_qos(depth: int = TF_DEPTH) -> QoSProfile:

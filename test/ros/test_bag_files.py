@@ -187,7 +187,7 @@ def _file_order(path):
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message
 
-    from kin_ros.bag.reader import message_class
+    from kin_ros.interfaces import message_class
     with open(path, 'rb') as f:
         return [(c.topic, deserialize_message(m.data, message_class(s.name)), m.log_time)
                 for s, c, m in make_reader(f).iter_messages(log_time_order=False)]
@@ -261,7 +261,7 @@ def test_no_summary_and_broken_metadata_yaml(tmp_path, run):
         w = Writer(f, index_types=IndexType.NONE, use_statistics=False,
                    use_summary_offsets=False, repeat_channels=False, repeat_schemas=False)
         w.start(profile='ros2', library='test')
-        from kin_ros.bag.schema import schema_for
+        from kin_ros.interfaces.definitions import schema_for
         s = schema_for('nav_msgs/msg/Odometry')
         cid = w.register_channel('/odom', 'cdr', w.register_schema(s.name, s.encoding, s.data))
         for i in range(5):

@@ -34,8 +34,13 @@ from kin_ros.bag.qos_yaml import (
     qos_to_dict,
     replay_profile,
 )
-from kin_ros.bag.schema import compute_type_hash, message_definition, schema_for, type_hash
 from kin_ros.bag.writer import LIBRARY
+from kin_ros.interfaces.definitions import (
+    compute_type_hash,
+    message_definition,
+    schema_for,
+    type_hash,
+)
 
 SHARE = Path(sys.prefix) / 'share'
 DELIM = '\n' + '=' * 80 + '\n'
@@ -236,7 +241,7 @@ def test_single_file_and_split_by_size_and_duration(tmp_path):
 
 
 def test_tf_message_cdr_matches_an_independent_encoder():
-    from kin_ros.bag.schema import message_definition as definition
+    from kin_ros.interfaces.definitions import message_definition as definition
     text = definition('tf2_msgs/msg/TFMessage')
     assert text.startswith('geometry_msgs/TransformStamped[] transforms\n')
     transforms = []

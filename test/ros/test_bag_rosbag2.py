@@ -44,9 +44,9 @@ import yaml
 from kin_ros.bag import BagError, BagWarning, read_messages, summary
 from kin_ros.bag.metadata import build, metadata_yaml, serialized_metadata
 from kin_ros.bag.qos_yaml import dump_qos_profiles
-from kin_ros.bag.schema import DELIMITER, message_definition
 from kin_ros.cli import format_info
 from kin_ros.cli import main as cli_main
+from kin_ros.interfaces.definitions import DELIMITER, message_definition
 from kin_ros.nodes.mcap_replay import ReplayConfig, ReplayError, resolve_topics
 
 from conftest import wait_for

@@ -18,7 +18,7 @@ import pytest
 from rclpy.qos import QoSProfile
 from tf2_msgs.msg import TFMessage
 
-from kin_ros.bag.schema import message_definition
+from kin_ros.interfaces.definitions import message_definition
 from kin_ros.live.ws_client import AdvertisedChannel, FoxgloveClient
 from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC, tf_qos
 

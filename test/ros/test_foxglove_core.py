@@ -9,7 +9,6 @@ from kin_ros.ros.foxglove_bridge_core import (
     VOLATILE_DEPTH,
     BridgeConfig,
     TopicFilter,
-    message_class,
     subscription_qos,
 )
 from kin_ros.ros.qos import tf_qos, tf_static_qos
@@ -65,8 +64,10 @@ def test_config_rejects_bad_values_with_the_fix():
 def test_message_class_imports_by_type_name():
     from nav_msgs.msg import Odometry
 
+    from kin_ros.interfaces import message_class
+
     assert message_class('nav_msgs/msg/Odometry') is Odometry
-    with pytest.raises(ValueError, match='install the Python package of no_such_msgs'):
+    with pytest.raises(ValueError, match="no Python package 'no_such_msgs'"):
         message_class('no_such_msgs/msg/Thing')
     with pytest.raises(ValueError, match='not a ROS 2 type name'):
         message_class('Odometry')

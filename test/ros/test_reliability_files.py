@@ -21,7 +21,7 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from kin_ros.bag import BagWarning, read_messages, summary
-from kin_ros.bag.schema import schema_for
+from kin_ros.interfaces.definitions import schema_for
 from kin_ros.ros.conversions import time_msg_to_ns
 
 from conftest import wait_for

@@ -24,6 +24,14 @@ from rclpy.time import Time
 from std_msgs.msg import Header
 
 from kin_ros.geometry import Quaternion, Transform
+from kin_ros.interfaces.fields import (
+    from_transform_stamped,
+    point_from_msg,
+    quaternion_from_msg,
+    time_msg_to_ns,
+    transform_from_msg,
+    vector3_from_msg,
+)
 
 __all__ = [
     'ns_to_time_msg', 'time_msg_to_ns', 'time_to_ns', 'duration_to_ns',
@@ -47,11 +55,6 @@ def ns_to_time_msg(stamp_ns: int) -> TimeMsg:
     stamp_ns = int(stamp_ns)
     sec, nanosec = divmod(stamp_ns, _NS_PER_S)
     return TimeMsg(sec=sec, nanosec=nanosec)
-
-
-def time_msg_to_ns(msg: TimeMsg) -> int:
-    """Convert ``builtin_interfaces/Time`` to integer nanoseconds."""
-    return int(msg.sec) * _NS_PER_S + int(msg.nanosec)
 
 
 def time_to_ns(time: Time | TimeMsg | int | float | None) -> int:
@@ -86,20 +89,10 @@ def quaternion_to_msg(q: Quaternion) -> QuaternionMsg:
     return QuaternionMsg(x=float(q.x), y=float(q.y), z=float(q.z), w=float(q.w))
 
 
-def quaternion_from_msg(msg: QuaternionMsg) -> Quaternion:
-    """Convert a message quaternion (x, y, z, w) to the core ``Quaternion(w, x, y, z)``."""
-    return Quaternion(w=float(msg.w), x=float(msg.x), y=float(msg.y), z=float(msg.z))
-
-
 def vector3_to_msg(v: Sequence[float] | np.ndarray) -> Vector3:
     """Convert a 3-vector (x, y, z) to ``geometry_msgs/Vector3``."""
     x, y, z = (float(c) for c in np.asarray(v, dtype=float).reshape(3))
     return Vector3(x=x, y=y, z=z)
-
-
-def vector3_from_msg(msg: Vector3) -> np.ndarray:
-    """Convert ``geometry_msgs/Vector3`` to a numpy array of shape (3,)."""
-    return np.array([msg.x, msg.y, msg.z], dtype=float)
 
 
 def point_to_msg(p: Sequence[float] | np.ndarray) -> Point:
@@ -108,20 +101,10 @@ def point_to_msg(p: Sequence[float] | np.ndarray) -> Point:
     return Point(x=x, y=y, z=z)
 
 
-def point_from_msg(msg: Point) -> np.ndarray:
-    """Convert ``geometry_msgs/Point`` to a numpy array of shape (3,)."""
-    return np.array([msg.x, msg.y, msg.z], dtype=float)
-
-
 def transform_to_msg(T: Transform) -> TransformMsg:
     """Convert a core ``Transform`` to ``geometry_msgs/Transform``."""
     return TransformMsg(translation=vector3_to_msg(T.translation),
                         rotation=quaternion_to_msg(T.rotation))
-
-
-def transform_from_msg(msg: TransformMsg) -> Transform:
-    """Convert ``geometry_msgs/Transform`` to a core ``Transform``."""
-    return Transform(quaternion_from_msg(msg.rotation), vector3_from_msg(msg.translation))
 
 
 def pose_to_msg(T: Transform) -> Pose:
@@ -143,12 +126,6 @@ def to_transform_stamped(T_parent_child: Transform, parent: str, child: str,
     msg.child_frame_id = child
     msg.transform = transform_to_msg(T_parent_child)
     return msg
-
-
-def from_transform_stamped(msg: TransformStamped) -> tuple[Transform, str, str, int]:
-    """Split a ``TransformStamped`` into ``(T_parent_child, parent, child, stamp_ns)``."""
-    return (transform_from_msg(msg.transform), msg.header.frame_id, msg.child_frame_id,
-            time_msg_to_ns(msg.header.stamp))
 
 
 def pose_tuple_to_transform_stamped(pose: tuple[float, ...], parent: str, child: str,

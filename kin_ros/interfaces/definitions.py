@@ -1,4 +1,6 @@
-r"""ROS 2 message schemas as rosbag2 Jazzy writes them into MCAP (encoding ``ros2msg``).
+r"""Message definitions and type hashes: the ``ros2msg`` schemas rosbag2 Jazzy writes into MCAP.
+
+The same text is the schema of a Foxglove WebSocket channel (``kin_ros.live``); no rclpy.
 
 ``message_definition('nav_msgs/msg/Odometry')`` returns the same text rosbag2's
 ``LocalMessageDefinitionSource`` stores as the schema data: the type's ``.msg`` file verbatim
@@ -27,10 +29,17 @@ from pathlib import Path
 import re
 import sys
 
-from kin_ros.bag.errors import BagError
+from kin_ros.interfaces.errors import DefinitionError
+from kin_ros.interfaces.types import canonical_type_name as _canonical
+from kin_ros.interfaces.types import split_type_name, type_name_of
+
+__all__ = ['SCHEMA_ENCODING', 'MESSAGE_ENCODING', 'PROFILE', 'DELIMITER', 'Schema', 'msg_text',
+           'msg_dependencies', 'message_definition', 'compute_type_hash', 'type_hash',
+           'schema_for', 'split_type_name', 'type_name_of']
 
 SCHEMA_ENCODING = 'ros2msg'
 MESSAGE_ENCODING = 'cdr'
+#: The MCAP header profile of ROS 2 data.
 PROFILE = 'ros2'
 DELIMITER = '=' * 80 + '\n'
 
@@ -39,8 +48,6 @@ _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 _PRIMITIVES = frozenset((
     'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
     'uint32', 'int64', 'uint64', 'string'))
-_NAME = r'[a-zA-Z][a-zA-Z0-9_]*'
-_TYPE_NAME = re.compile(rf'^({_NAME})/(?:({_NAME})/)?({_NAME})$')
 
 # tf2_msgs is not installed in this environment; its one message is written by export-tf2.
 # The text is tf2_msgs/msg/TFMessage.msg of ROS 2 Jazzy.
@@ -64,15 +71,6 @@ class Schema:
     encoding: str
     data: bytes
     type_hash: str
-
-
-def split_type_name(type_name: str) -> tuple[str, str, str]:
-    """Split ``pkg/msg/Type`` (or ``pkg/Type``) into (package, namespace, type)."""
-    match = _TYPE_NAME.match(type_name)
-    if not match:
-        raise BagError(f'{type_name!r} is not a ROS 2 type name: write it as pkg/msg/Type')
-    package, namespace, name = match.groups()
-    return package, namespace or 'msg', name
 
 
 def _prefixes() -> list[Path]:
@@ -103,9 +101,9 @@ def msg_text(type_name: str) -> str:
     builtin = _BUILTIN_MSG.get(f'{package}/{namespace}/{name}')
     if builtin is not None:
         return builtin
-    raise BagError(f'no definition for {type_name}: {package}/{namespace}/{name}.msg is not in '
-                   f'share/ of any prefix on AMENT_PREFIX_PATH; install the package or source '
-                   f'its setup file')
+    raise DefinitionError(f'no definition for {type_name}: {package}/{namespace}/{name}.msg is '
+                          f'not in share/ of any prefix on AMENT_PREFIX_PATH; install the '
+                          f'package or source its setup file')
 
 
 def msg_dependencies(text: str, package: str) -> list[str]:
@@ -123,13 +121,14 @@ def msg_dependencies(text: str, package: str) -> list[str]:
 def message_definition(type_name: str) -> str:
     """Return the full ``ros2msg`` definition of ``type_name`` (``pkg/msg/Type``) as rosbag2 does.
 
-    Raises BagError when a definition file (of the type or of a dependency) is missing.
+    Raises ``DefinitionError`` when a definition file (of the type or of a dependency) is
+    missing, ``UnknownTypeError`` for an invalid name.
     """
     seen: set[str] = set()
 
     def append(name: str, depth: int) -> str:
         if depth <= 0:
-            raise BagError(f'definition of {type_name} nests too deeply (cycle?)')
+            raise DefinitionError(f'definition of {type_name} nests too deeply (cycle?)')
         text = msg_text(name)
         out = [text]
         for dep in msg_dependencies(text, split_type_name(name)[0]):
@@ -141,11 +140,6 @@ def message_definition(type_name: str) -> str:
     return append(type_name, 50)
 
 
-def _canonical(type_name: str) -> str:
-    package, namespace, name = split_type_name(type_name)
-    return f'{package}/{namespace}/{name}'
-
-
 @functools.lru_cache(maxsize=None)
 def _type_description(type_name: str) -> dict:
     """Return the ``type_description_msg`` dict (with default values) of one type."""
@@ -155,8 +149,8 @@ def _type_description(type_name: str) -> dict:
         return json.loads(path.read_text(encoding='utf-8'))['type_description_msg']
     fields = _BUILTIN_DESCRIPTIONS.get(name)
     if fields is None:
-        raise BagError(f'no type description for {name}: {name}.json is not in share/ of any '
-                       f'prefix on AMENT_PREFIX_PATH; install the package')
+        raise DefinitionError(f'no type description for {name}: {name}.json is not in share/ of '
+                              f'any prefix on AMENT_PREFIX_PATH; install the package')
     own = {'type_name': name, 'fields': [
         {'name': field, 'type': {'type_id': type_id, 'capacity': 0, 'string_capacity': 0,
                                  'nested_type_name': nested}, 'default_value': ''}
@@ -198,17 +192,6 @@ def type_hash(type_name: str) -> str:
             if entry.get('type_name') == name:
                 return entry['hash_string']
     return compute_type_hash(_type_description(name))
-
-
-def type_name_of(msg_type_or_name) -> str:
-    """Return ``pkg/msg/Type`` for a message class, instance, or type-name string."""
-    if isinstance(msg_type_or_name, str):
-        return _canonical(msg_type_or_name)
-    cls = msg_type_or_name if isinstance(msg_type_or_name, type) else type(msg_type_or_name)
-    module = cls.__module__.split('.')
-    if len(module) < 2:
-        raise BagError(f'{cls!r} is not a ROS 2 message class')
-    return f'{module[0]}/{module[1]}/{cls.__name__}'
 
 
 @functools.lru_cache(maxsize=None)
