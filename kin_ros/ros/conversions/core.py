@@ -6,6 +6,10 @@ core is integer nanoseconds (``stamp_ns``); in messages it is ``builtin_interfac
 
 A ``TransformStamped`` carries ``T_parent_child``: ``header.frame_id`` is the parent (tf2's
 target frame) and ``child_frame_id`` the child (tf2's source frame).
+
+Reading messages into core types needs no message class: those functions (``*_from_msg``,
+``time_msg_to_ns``, ``from_transform_stamped``) are ``kin_ros.interfaces.fields``, duck-typed
+so that ``kin_ros.bag`` uses them without rclpy, and re-exported here.
 """
 
 from __future__ import annotations
