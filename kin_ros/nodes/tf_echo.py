@@ -47,7 +47,7 @@ def _vec(values, precision: int) -> str:
 
 
 def format_transform(stamped, precision: int = 3) -> str:
-    """Format a core ``StampedTransform`` in tf2_echo's layout (angles in rad and deg)."""
+    """Format a core ``LookupResult`` in tf2_echo's layout (angles in rad and deg)."""
     T = stamped.transform
     q = T.rotation
     with warnings.catch_warnings():

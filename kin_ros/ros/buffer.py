@@ -40,7 +40,9 @@ from kin_ros.ros.conversions import (
 from kin_ros.ros.transform_msgs import do_transform, supported_types
 from kin_ros.tree import (
     InvalidArgumentException,
-    StampedTransform,
+    LookupResult,
+    Rejection,
+    RejectionCode,
     TimeoutException,
     TransformBuffer,
     TransformException,
@@ -144,7 +146,7 @@ class BufferInterface:
         raise NotImplementedException()
 
 
-def _msg(st: StampedTransform) -> TransformStamped:
+def _msg(st: LookupResult) -> TransformStamped:
     """Build the ``TransformStamped`` of a core result (target = parent, source = child)."""
     return pose_tuple_to_transform_stamped(st._pose, st.target, st.source, st.stamp_ns)
 
@@ -168,7 +170,7 @@ class Buffer(BufferInterface):
             cache_time = DEFAULT_CACHE_TIME
         self.cache_time = cache_time
         self.core = TransformBuffer(duration_to_ns(cache_time))
-        self._core_set = self.core.set_transform_tuple
+        self._core_set = self.core.insert_tuple
         self.node = node
         self.clock = node.get_clock() if node is not None else Clock()
         self.srv = None
@@ -193,35 +195,39 @@ class Buffer(BufferInterface):
         except AttributeError:
             self._insert(transform, authority, False)  # logs the bad input
             return
-        if not self._core_set(pose, parent, child, stamp_ns, False, authority):
-            if not self._rejected_logged:
-                self._log_rejected()
+        rejection = self._core_set(pose, parent, child, stamp_ns, False, authority)
+        if rejection is not None and not self._rejected_logged:
+            self._log_rejected(rejection)
 
     def set_transform_static(self, transform: TransformStamped,
                              authority: str = 'default_authority') -> None:
         """Insert one static ``TransformStamped`` (valid at all times)."""
         self._insert(transform, authority, True)
 
-    def _insert(self, transform: TransformStamped, authority: str, static: bool) -> bool:
-        """Insert and return whether the core accepted (the listener's path)."""
+    def _insert(self, transform: TransformStamped, authority: str,
+                static: bool) -> Rejection | None:
+        """Insert; return None if the core accepted, else its Rejection (the listener's path)."""
         try:
             pose, parent, child, stamp_ns = pose_tuple_from_transform_stamped(transform)
         except AttributeError as exc:
-            return self.core._reject(
+            rejection = self.core.reject(
+                RejectionCode.BAD_INPUT, '',
                 f'TF_BAD_INPUT: Ignoring {type(transform).__name__} from authority '
                 f'"{authority}": not a geometry_msgs/TransformStamped ({exc})')
-        if self.core.set_transform_tuple(pose, parent, child, stamp_ns, static, authority):
-            return True
+        else:
+            rejection = self._core_set(pose, parent, child, stamp_ns, static, authority)
+            if rejection is None:
+                return None
         if not self._rejected_logged:
-            self._log_rejected()
-        return False
+            self._log_rejected(rejection)
+        return rejection
 
-    def _log_rejected(self) -> None:
+    def _log_rejected(self, rejection: Rejection) -> None:
         """Warn about the first rejected transform on the node's logger (tf2 logs each)."""
         self._rejected_logged = True
         logger = (self.node.get_logger() if self.node is not None
                   else rclpy.logging.get_logger('kin_ros.tf_buffer'))
-        logger.warning(f'{self.core.last_rejection} (further rejections are logged on the '
+        logger.warning(f'{rejection.text} (further rejections are logged on the '
                        'kin_ros.tree Python logger only)')
 
     def clear(self) -> None:
@@ -367,7 +373,7 @@ class Buffer(BufferInterface):
         return await self.wait_for_transform_full_async(
             target_frame, target_time, source_frame, source_time, fixed_frame, timeout)
 
-    def _future(self, lookup: Callable[[], StampedTransform], what: str,
+    def _future(self, lookup: Callable[[], LookupResult], what: str,
                 timeout: Duration | None) -> Future:
         """Return a future the core's waiter completes (inserts) or fails (its deadline)."""
         executor = self.node.executor if self.node is not None else None

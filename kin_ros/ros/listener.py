@@ -39,6 +39,7 @@ from tf2_msgs.msg import TFMessage
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.qos import TF_STATIC_TOPIC, TF_TOPIC, tf_qos, tf_static_qos
 from kin_ros.ros.rclpy_internals import drain
+from kin_ros.tree import Rejection, RejectionCode
 
 __all__ = ['TransformListener', 'UNKNOWN_AUTHORITY']
 
@@ -200,10 +201,12 @@ class TransformListener:
                     transform, authority)
                 ok = True
             else:
-                ok = insert(transform, authority, static)
-                if not ok and not static and self._ahead_of_clock(transform):
+                rejection = insert(transform, authority, static)
+                if (rejection is not None and not static
+                        and self._ahead_of_clock(transform, rejection)):
                     buffer.clear()
-                    ok = insert(transform, authority, static)
+                    rejection = insert(transform, authority, static)
+                ok = rejection is None
             if ok and hooks:
                 for hook in hooks:
                     hook(transform, authority, static)
@@ -217,16 +220,16 @@ class TransformListener:
         insert = self._insert_all
         return drain(sub, lambda msg, info: insert(msg, static), limit)
 
-    def _ahead_of_clock(self, msg: Any) -> bool:
+    def _ahead_of_clock(self, msg: Any, rejection: Rejection) -> bool:
         """Say whether ``msg`` was refused because its frame holds data from before a jump.
 
         After the clock jumped back, a transform of the old timeline still in flight can
         arrive after the buffer was cleared; its frame then refuses the whole new timeline as
         old data. Such data is more than the cache window ahead of the node's clock.
         """
-        core = self._buffer.core
-        if not (core.last_rejection or '').startswith('TF_OLD_DATA'):
+        if rejection.code is not RejectionCode.OLD_DATA:
             return False
+        core = self._buffer.core
         latest = core.latest_stamp_ns(msg.child_frame_id.lstrip('/') or '?')
         now = self.node.get_clock().now().nanoseconds
         if latest is None or now <= 0 or latest <= now + core.cache_time_ns:

@@ -18,13 +18,14 @@ from kin_ros.tree.exceptions import (
     TransformException,
 )
 from kin_ros.tree.introspection import FrameInfo
-from kin_ros.tree.stamped import StampedTransform
+from kin_ros.tree.rejection import Rejection, RejectionCode
+from kin_ros.tree.stamped import LookupResult, StampedTransform
 from kin_ros.tree.waiting import Waiter
 
 __all__ = [
     'BackwardExtrapolationException', 'ConnectivityException', 'ExtrapolationException',
     'ForwardExtrapolationException', 'FrameInfo', 'InvalidArgumentException',
-    'LookupException', 'MAX_GRAPH_DEPTH', 'NoDataForExtrapolationException',
-    'QUATERNION_NORM_TOLERANCE', 'StampedTransform', 'TimeoutException', 'TransformBuffer',
-    'TransformException', 'Waiter',
+    'LookupException', 'LookupResult', 'MAX_GRAPH_DEPTH', 'NoDataForExtrapolationException',
+    'QUATERNION_NORM_TOLERANCE', 'Rejection', 'RejectionCode', 'StampedTransform',
+    'TimeoutException', 'TransformBuffer', 'TransformException', 'Waiter',
 ]

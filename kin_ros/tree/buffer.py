@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterable
 import logging
 from math import inf, sqrt
 import operator
+from operator import methodcaller
 import threading
 import time
 
@@ -30,13 +31,14 @@ from kin_ros.tree.exceptions import (
 from kin_ros.tree.introspection import FrameInfo
 from kin_ros.tree.pose_tuple import (
     IDENTITY,
-    Pose,
+    PoseTuple,
     compose,
     inverse_compose,
     rotation_matrix,
     tf2_sign,
 )
-from kin_ros.tree.stamped import StampedTransform
+from kin_ros.tree.rejection import Rejection, RejectionCode
+from kin_ros.tree.stamped import LookupResult
 from kin_ros.tree.waiting import DEADLINES, Waiter
 
 _log = logging.getLogger('kin_ros.tree')
@@ -98,14 +100,44 @@ def _suffix(source: str, target: str) -> str:
     return f', when looking up transform from frame [{source}] to frame [{target}]'
 
 
-def _compose_chain(chain: list[Pose], k: int) -> Pose:
-    """Compose ``chain[k-1] * ... * chain[0]`` (identity for k == 0)."""
+_NO_ITEMS: list = []  # the walk's ``down`` when the target is on the source's path
+
+
+def _compose_path(up: list, k: int, down: list) -> PoseTuple:
+    """Finalise a pose walk: ``T_common_target⁻¹ * T_common_source`` with tf2's sign."""
     if k == 0:
-        return IDENTITY
-    acc = chain[0]
-    for i in range(1, k):
-        acc = compose(chain[i], acc)
-    return acc
+        src = IDENTITY
+    else:
+        src = up[0][1]
+        for i in range(1, k):
+            src = compose(up[i][1], src)
+    if not down:
+        return tf2_sign(src)
+    acc = down[0][1]
+    for i in range(1, len(down)):
+        acc = compose(down[i][1], acc)
+    return tf2_sign(inverse_compose(acc, src))
+
+
+def _min_stamp(up: list, k: int, down: list) -> int:
+    """Finalise a latest-time walk: the oldest newest stamp of the dynamic links (0: none)."""
+    m = None
+    for i in range(k):
+        s = up[i][1]
+        if s is not None and (m is None or s < m):
+            m = s
+    for _, s in down:
+        if s is not None and (m is None or s < m):
+            m = s
+    return m or 0
+
+
+_LATEST_LINK = methodcaller('latest_link')
+
+
+def _path_link(cache: object) -> tuple:
+    """Gather the newest parent and the cache itself (the batch accumulator's datum)."""
+    return cache.latest_parent(), cache
 
 
 class TransformBuffer:
@@ -138,11 +170,11 @@ class TransformBuffer:
         self._waiters = 0
         self._listeners: list[Listener] = []
         self._changes = 0
-        self._snapshots: dict[str, tuple] = {}
-        self.last_rejection: str | None = None
-        #: Refused inserts by reason code (``'TF_OLD_DATA'``, ...), since creation.
-        self.rejection_counts: dict[str, int] = {}
-        self._warned: set[tuple[str, str]] = set()
+        self._last_rejection: Rejection | None = None
+        self._rejection_listeners: list[Callable[[Rejection], None]] = []
+        #: Refused inserts by :class:`RejectionCode` (equal to ``'TF_OLD_DATA'``, ...).
+        self.rejection_counts: dict[RejectionCode, int] = {}
+        self._warned: set[tuple[RejectionCode, str]] = set()
         self._async: list[Waiter] = []
         self._feeders: list[Callable[[], bool]] = []
 
@@ -152,8 +184,8 @@ class TransformBuffer:
         """Insert ``T_parent_child`` (maps child coordinates into parent) at ``stamp_ns``.
 
         Returns True if stored. Never raises: a refused transform returns False, leaves the
-        buffer unchanged and logs the reason on the ``kin_ros.tree`` logger (also kept in
-        :attr:`last_rejection`).
+        buffer unchanged, is logged on the ``kin_ros.tree`` logger and reaches the rejection
+        listeners as a :class:`~kin_ros.tree.Rejection` (see :meth:`insert_tuple`).
         """
         try:
             q = T_parent_child.rotation
@@ -161,33 +193,52 @@ class TransformBuffer:
             pose = (float(q.w), float(q.x), float(q.y), float(q.z),
                     float(tx), float(ty), float(tz))
         except Exception as exc:  # noqa: BLE001 - never raise from an insert
-            return self._reject(
+            self._reject(
+                RejectionCode.BAD_INPUT,
                 f'TF_BAD_INPUT: Ignoring transform for child_frame_id "{child}" from authority '
                 f'"{authority}" because it is not a Transform with a quaternion rotation and a '
                 f'3-vector translation ({type(exc).__name__}: {exc})', child)
-        return self.set_transform_tuple(pose, parent, child, stamp_ns, static, authority)
+            return False
+        return self.insert_tuple(pose, parent, child, stamp_ns, static, authority) is None
 
     def set_transform_tuple(self, pose: tuple, parent: str, child: str, stamp_ns: int,
                             static: bool = False, authority: str = '') -> bool:
         """Insert ``T_parent_child`` given as ``(qw, qx, qy, qz, tx, ty, tz)`` floats.
 
-        The same rules as :meth:`set_transform`, without building a ``Transform`` first (the
-        path a message listener takes).
+        The same rules as :meth:`set_transform`, without building a ``Transform`` first.
+        """
+        try:
+            return self._set(pose, parent, child, stamp_ns, static, authority) is None
+        except Exception as exc:  # noqa: BLE001 - an insert never raises
+            self._bad_input(exc, child, authority)
+            return False
+
+    def insert_tuple(self, pose: tuple, parent: str, child: str, stamp_ns: int,
+                     static: bool = False, authority: str = '') -> Rejection | None:
+        """Insert as :meth:`set_transform_tuple`; return None if stored, else the Rejection.
+
+        The refusal is the value of this call, in this thread (the path a message listener
+        takes to react to its own refused insert).
         """
         try:
             return self._set(pose, parent, child, stamp_ns, static, authority)
         except Exception as exc:  # noqa: BLE001 - an insert never raises
-            return self._reject(
-                f'TF_BAD_INPUT: Ignoring transform for child_frame_id "{child}" from authority '
-                f'"{authority}": {type(exc).__name__}: {exc}', child)
+            return self._bad_input(exc, child, authority)
+
+    def _bad_input(self, exc: Exception, child: object, authority: str) -> Rejection:
+        return self._reject(
+            RejectionCode.BAD_INPUT,
+            f'TF_BAD_INPUT: Ignoring transform for child_frame_id "{child}" from authority '
+            f'"{authority}": {type(exc).__name__}: {exc}', child)
 
     def _set(self, pose: tuple, parent: str, child: str, stamp_ns: int, static: bool,
-             authority: str) -> bool:
+             authority: str) -> Rejection | None:
         try:
             qw, qx, qy, qz, tx, ty, tz = pose
             if parent.__class__ is not str or child.__class__ is not str:
                 if not (isinstance(parent, str) and isinstance(child, str)):
                     return self._reject(
+                        RejectionCode.BAD_INPUT,
                         f'TF_BAD_INPUT: Ignoring transform from authority "{authority}" because '
                         f'frame ids must be strings, got {parent!r} -> {child!r}', child)
             if parent[:1] == '/':
@@ -196,14 +247,17 @@ class TransformBuffer:
                 child = child[1:]
             if child == parent:
                 return self._reject(
+                    RejectionCode.SELF_TRANSFORM,
                     f'TF_SELF_TRANSFORM: Ignoring transform from authority "{authority}" with '
                     f'frame_id and child_frame_id "{child}" because they are the same', child)
             if not child:
                 return self._reject(
+                    RejectionCode.NO_CHILD_FRAME_ID,
                     f'TF_NO_CHILD_FRAME_ID: Ignoring transform from authority "{authority}" '
                     f'because child_frame_id not set', child)
             if not parent:
                 return self._reject(
+                    RejectionCode.NO_FRAME_ID,
                     f'TF_NO_FRAME_ID: Ignoring transform with child_frame_id "{child}" from '
                     f'authority "{authority}" because frame_id not set', child)
             if stamp_ns.__class__ is not int:
@@ -212,12 +266,14 @@ class TransformBuffer:
                 stamp_ns = operator.index(stamp_ns)
             if stamp_ns < 0:
                 return self._reject(
+                    RejectionCode.BAD_STAMP,
                     f'TF_BAD_STAMP: Ignoring transform for child_frame_id "{child}" from '
                     f'authority "{authority}" because its stamp {stamp_ns} ns is negative', child)
             if stamp_ns > self._future_limit:
                 self._future_limit = time.time_ns() + self.max_future_ns
                 if stamp_ns > self._future_limit:
                     return self._reject(
+                        RejectionCode.FUTURE_DATA,
                         f'TF_FUTURE_DATA: Ignoring transform for child_frame_id "{child}" from '
                         f'authority "{authority}" because its stamp {format_stamp(stamp_ns)} is '
                         f'more than {self.max_future_ns / 86400e9:g} days ahead of the wall '
@@ -226,11 +282,13 @@ class TransformBuffer:
             tx, ty, tz = float(tx), float(ty), float(tz)
         except (TypeError, ValueError, OverflowError) as exc:
             return self._reject(
+                RejectionCode.BAD_INPUT,
                 f'TF_BAD_INPUT: Ignoring transform for child_frame_id "{child}" from authority '
                 f'"{authority}": {type(exc).__name__}: {exc}', child)
         # inf * 0 and nan * 0 are nan: one test for all seven values.
         if (qw * 0.0 + qx * 0.0 + qy * 0.0 + qz * 0.0 + tx * 0.0 + ty * 0.0 + tz * 0.0) != 0.0:
             return self._reject(
+                RejectionCode.NAN_INPUT,
                 f'TF_NAN_INPUT: Ignoring transform for child_frame_id "{child}" from authority '
                 f'"{authority}" because of a nan or infinite value in the transform '
                 f'({tx} {ty} {tz}) ({qw} {qx} {qy} {qz})', child)
@@ -241,6 +299,7 @@ class TransformBuffer:
             if not abs(n2 - 1.0) < QUATERNION_NORM_TOLERANCE:
                 what = 'a zero quaternion' if n2 == 0.0 else f'a quaternion of norm {norm:.6g}'
                 return self._reject(
+                    RejectionCode.DENORMALIZED_QUATERNION,
                     f'TF_DENORMALIZED_QUATERNION: Ignoring transform for child_frame_id '
                     f'"{child}" from authority "{authority}" because of {what} in the transform '
                     f'(w x y z: {qw} {qx} {qy} {qz}); a rotation needs a unit quaternion', child)
@@ -255,23 +314,23 @@ class TransformBuffer:
             fresh = cache is None
             if fresh:
                 cache = StaticCache() if static else DynamicCache(self.cache_time_ns)
-            elif (not static and (st := cache.stamps)[0] < st[-1] - self.cache_time_ns
-                  and (pruned := cache.prune())):
+            elif not static and (pruned := cache.prune()):
                 self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
             if cache.static is not static:
                 kind, was = ('static', 'dynamic') if static else ('dynamic', 'static')
                 refused = (
+                    RejectionCode.KIND_SWITCH,
                     f'TF_KIND_SWITCH: Ignoring {kind} transform for child_frame_id "{child}" '
                     f'from authority "{authority}" because "{child}" is already a {was} frame '
                     f'(from authority "{cache.authority}"); a frame is either static or dynamic')
-            elif (not static and not fresh
-                  and stamp_ns < cache.stamps[-1] - self.cache_time_ns):
-                why = cache.rejects(stamp_ns)
+            elif not fresh and (why := cache.rejects(stamp_ns)) is not None:
                 refused = (
+                    RejectionCode.OLD_DATA,
                     f'TF_OLD_DATA ignoring data from the past for frame {child} at time '
                     f'{format_stamp(stamp_ns)} according to authority {authority}: {why}')
             elif (new_parent := parent not in cache.parents) and self._is_ancestor(child, parent):
                 refused = (
+                    RejectionCode.CYCLE,
                     f'TF_CYCLE: Ignoring transform from authority "{authority}" with frame_id '
                     f'"{parent}" and child_frame_id "{child}" because "{child}" is already an '
                     f'ancestor of "{parent}": the transform would close a cycle')
@@ -289,32 +348,70 @@ class TransformBuffer:
                 if self._waiters:
                     self._cond.notify_all()
         if refused is not None:
-            return self._reject(refused, child)
+            return self._reject(*refused, child)
         if self._listeners:
             self._notify(parent, child, stamp_ns, static)
         if self._async:
             self._poll_waiters()
-        return True
+        return None
 
-    def _reject(self, reason: str, child: object = '') -> bool:
-        """Record and log a refused insert: WARNING the first time per (reason, child), then DEBUG.
+    def reject(self, code: RejectionCode, frame: str, text: str) -> Rejection:
+        """Refuse an insert decided outside the buffer (e.g. an adapter given no message).
 
-        A publisher stuck on bad data repeats it at its rate; the first warning says why, the
-        repeats are counted in :attr:`rejection_counts` and logged at DEBUG.
+        Counted, logged and delivered to the rejection listeners as the buffer's own refusals.
         """
-        self.last_rejection = reason
-        code = reason.split(None, 1)[0].rstrip(':')
+        return self._reject(RejectionCode(code), text, frame)
+
+    def _reject(self, code: RejectionCode, text: str, child: object = '') -> Rejection:
+        """Record, log and announce a refused insert; return it as a :class:`Rejection`.
+
+        WARNING the first time per (code, child), then DEBUG: a publisher stuck on bad data
+        repeats it at its rate; the first warning says why, the repeats are counted in
+        :attr:`rejection_counts`.
+        """
+        frame = child if isinstance(child, str) else repr(child)
+        rejection = Rejection(code, frame, text)
+        self._last_rejection = rejection
         counts = self.rejection_counts
         counts[code] = counts.get(code, 0) + 1
-        key = (code, child if isinstance(child, str) else repr(child))
+        key = (code, frame)
         warned = self._warned
         if key in warned:
-            _log.debug(reason)
+            _log.debug(text)
         else:
             if len(warned) < 10_000:
                 warned.add(key)
-            _log.warning(reason)
-        return False
+            _log.warning(text)
+        for cb in list(self._rejection_listeners):
+            try:
+                cb(rejection)
+            except Exception:  # noqa: BLE001 - a listener must not break inserts
+                _log.exception('kin_ros.tree rejection listener %r raised', cb)
+        return rejection
+
+    @property
+    def last_rejection(self) -> str | None:
+        """Deprecated: the text of the latest refusal of any thread (None before the first).
+
+        Use the :class:`Rejection` that :meth:`insert_tuple` returns, or
+        :meth:`add_rejection_listener`: this attribute is shared between all inserting threads.
+        """
+        rejection = self._last_rejection
+        return None if rejection is None else rejection.text
+
+    def add_rejection_listener(self, callback: Callable[[Rejection], None]) -> None:
+        """Call ``callback(rejection)`` after every refused insert, in the inserting thread.
+
+        Called outside the buffer's lock; a callback that raises is logged and skipped.
+        """
+        self._rejection_listeners.append(callback)
+
+    def remove_rejection_listener(self, callback: Callable[[Rejection], None]) -> None:
+        """Stop calling ``callback`` (no error if it was not registered)."""
+        try:
+            self._rejection_listeners.remove(callback)
+        except ValueError:
+            pass
 
     def _drop_refs(self, lost: Iterable[str]) -> None:
         refs = self._parent_refs
@@ -375,12 +472,11 @@ class TransformBuffer:
                           if include_static or not cache.static]:
                 cache = self._caches.pop(child)
                 self._drop_refs(cache.parents)
-            self._snapshots.clear()
             self._changes += 1
             self._cond.notify_all()
 
     # ------------------------------------------------------------------ looking up
-    def lookup_transform(self, target: str, source: str, time_ns: int = 0) -> StampedTransform:
+    def lookup_transform(self, target: str, source: str, time_ns: int = 0) -> LookupResult:
         """Return ``T_target_source`` at ``time_ns`` (0: the latest common time of the path).
 
         Raises LookupException (unknown frame), ConnectivityException (different trees),
@@ -391,21 +487,13 @@ class TransformBuffer:
         if time_ns.__class__ is not int or time_ns < 0:
             time_ns = _time_arg(time_ns, 'lookup_transform')
         with self._lock:
-            if target == source:
-                return StampedTransform._from_pose(
-                    IDENTITY, time_ns or self._latest_stamp(target), target, source)
-            caches = self._caches
-            refs = self._parent_refs
-            if target not in caches and target not in refs:
-                raise self._unknown(target, 'lookupTransform argument target_frame')
-            if source not in caches and source not in refs:
-                raise self._unknown(source, 'lookupTransform argument source_frame')
-            t = time_ns or self._latest_common_time(target, source)
-            pose = self._resolve(target, source, t)
-        return StampedTransform._from_pose(pose, t, target, source)
+            if target != source:  # tf2: a frame to itself is identity, known or not
+                self._require('lookupTransform', target, source)
+            pose, t = self._lookup_locked(target, source, time_ns)
+        return LookupResult._from_pose(pose, t, target, source)
 
     def lookup_transform_full(self, target: str, target_time_ns: int, source: str,
-                              source_time_ns: int, fixed: str) -> StampedTransform:
+                              source_time_ns: int, fixed: str) -> LookupResult:
         """Return ``T_target(target_time)_source(source_time)`` through a fixed frame.
 
         ``lookup(target <- fixed @ target_time) * lookup(fixed <- source @ source_time)``: e.g.
@@ -419,19 +507,17 @@ class TransformBuffer:
         target_time_ns = _time_arg(target_time_ns, 'lookup_transform_full')
         source_time_ns = _time_arg(source_time_ns, 'lookup_transform_full')
         with self._lock:
-            for f, arg in ((target, 'target_frame'), (source, 'source_frame'),
-                           (fixed, 'fixed_frame')):
-                if f not in self._caches and f not in self._parent_refs:
-                    raise self._unknown(f, f'{fn} argument {arg}')
+            self._require(fn, target, source, fixed)
             fs, _ = self._lookup_locked(fixed, source, source_time_ns)
             tf, t = self._lookup_locked(target, fixed, target_time_ns)
-        return StampedTransform._from_pose(tf2_sign(compose(tf, fs)), t, target, source)
+        return LookupResult._from_pose(tf2_sign(compose(tf, fs)), t, target, source)
 
-    def _lookup_locked(self, target: str, source: str, time_ns: int) -> tuple[Pose, int]:
+    def _lookup_locked(self, target: str, source: str, time_ns: int) -> tuple[PoseTuple, int]:
+        """Return ``(T_target_source, time used)`` of known frames (0: latest common time)."""
         if target == source:
             return IDENTITY, time_ns or self._latest_stamp(target)
         t = time_ns or self._latest_common_time(target, source)
-        return self._resolve(target, source, t), t
+        return _compose_path(*self._walk(target, source, t, methodcaller('at', t))), t
 
     def can_transform(self, target: str, source: str, time_ns: int = 0, *,
                       return_reason: bool = False) -> bool | tuple[bool, str]:
@@ -460,41 +546,12 @@ class TransformBuffer:
         if target == source:
             return True
         with self._lock:
-            caches = self._caches
-            refs = self._parent_refs
-            if (target not in caches and target not in refs) or (
-                    source not in caches and source not in refs):
-                return False
             try:
+                self._require('canTransform', target, source)
                 t = time_ns or self._latest_common_time(target, source)
+                self._walk(target, source, t, methodcaller('sample_at', t))
             except TransformException:
                 return False
-            # Every frame in ``seen`` is reached from the source with data on each link.
-            seen = {source}
-            frame = source
-            while frame != target:
-                c = caches.get(frame)
-                if c is None:
-                    break
-                parent = c.parent_at(t)
-                if parent is None:
-                    break  # no data here: there may still be a path from the target side
-                if parent in seen:
-                    return False  # a loop (the lookup raises LookupException)
-                seen.add(parent)
-                frame = parent
-            else:
-                return True
-            frame = target
-            depth = 0
-            while frame not in seen:
-                c = caches.get(frame)
-                if c is None:
-                    return False
-                frame = c.parent_at(t)
-                depth += 1
-                if frame is None or depth > MAX_GRAPH_DEPTH:
-                    return False
             return True
 
     def can_transform_full(self, target: str, target_time_ns: int, source: str,
@@ -594,7 +651,7 @@ class TransformBuffer:
                     self._waiters -= 1
 
     def wait_for_transform(self, target: str, source: str, time_ns: int = 0,
-                           timeout_s: float | None = 1.0) -> StampedTransform:
+                           timeout_s: float | None = 1.0) -> LookupResult:
         """Block until the lookup succeeds and return it; wakes on inserts, never polls.
 
         Raises TimeoutException after ``timeout_s`` seconds (None: wait as long as it takes;
@@ -610,7 +667,7 @@ class TransformBuffer:
 
     def wait_for_transform_full(self, target: str, target_time_ns: int, source: str,
                                 source_time_ns: int, fixed: str,
-                                timeout_s: float | None = 1.0) -> StampedTransform:
+                                timeout_s: float | None = 1.0) -> LookupResult:
         """Block until :meth:`lookup_transform_full` succeeds (as :meth:`wait_for_transform`)."""
         target = _frame_arg(target, 'waitForTransform', 'target_frame')
         source = _frame_arg(source, 'waitForTransform', 'source_frame')
@@ -622,8 +679,8 @@ class TransformBuffer:
                                                fixed),
             target, source, (), timeout_s)
 
-    def _wait_for(self, lookup: Callable[[], StampedTransform], target: str, source: str,
-                  expiring: tuple[int, ...], timeout_s: float | None) -> StampedTransform:
+    def _wait_for(self, lookup: Callable[[], LookupResult], target: str, source: str,
+                  expiring: tuple[int, ...], timeout_s: float | None) -> LookupResult:
         box: dict[str, object] = {}
 
         def ready() -> bool:
@@ -653,9 +710,7 @@ class TransformBuffer:
         target = _frame_arg(target, 'getLatestCommonTime', 'target_frame')
         source = _frame_arg(source, 'getLatestCommonTime', 'source_frame')
         with self._lock:
-            for f, arg in ((target, 'target_frame'), (source, 'source_frame')):
-                if f not in self._caches and f not in self._parent_refs:
-                    raise self._unknown(f, f'getLatestCommonTime argument {arg}')
+            self._require('getLatestCommonTime', target, source)
             if target == source:
                 return self._latest_stamp(target)
             return self._latest_common_time(target, source)
@@ -706,15 +761,22 @@ class TransformBuffer:
                 q = np.zeros((n, 4))
                 q[:, 0] = 1.0
                 return q, np.zeros((n, 3))
-            caches, refs = self._caches, self._parent_refs
-            for f, arg in ((target, 'target_frame'), (source, 'source_frame')):
-                if f not in caches and f not in refs:
-                    raise self._unknown(f, f'lookupTransform argument {arg}')
+            self._require('lookupTransform', target, source)
             if n and not times.all():
                 times = np.where(times == 0, self._latest_common_time(target, source), times)
             return self._resolve_many(target, source, times)
 
     # ------------------------------------------------------------------ the walk
+    def _require(self, fn: str, target: str, source: str, fixed: str | None = None) -> None:
+        """Raise tf2's LookupException for the first of the frames the buffer does not know."""
+        caches, refs = self._caches, self._parent_refs
+        if target not in caches and target not in refs:
+            raise self._unknown(target, f'{fn} argument target_frame')
+        if source not in caches and source not in refs:
+            raise self._unknown(source, f'{fn} argument source_frame')
+        if fixed is not None and fixed not in caches and fixed not in refs:
+            raise self._unknown(fixed, f'{fn} argument fixed_frame')
+
     def _unknown(self, frame: str, where: str) -> LookupException:
         known = sorted(set(self._caches) | set(self._parent_refs))
         shown = ', '.join(known[:12]) + (', ...' if len(known) > 12 else '')
@@ -731,56 +793,33 @@ class TransformBuffer:
             f"Could not find a connection between '{target}' and '{source}' because they are "
             f'not part of the same tree. Tf has two or more unconnected trees.')
 
-    def _latest_common_time(self, target: str, source: str) -> int:
-        """Return the newest time all dynamic links on the path hold data (0: all static)."""
-        caches = self._caches
-        best: dict[str, int | None] = {}
-        frame = source
-        m = None
-        while True:
-            best[frame] = m
-            if frame == target:
-                return m or 0
-            c = caches.get(frame)
-            if c is None:
-                break
-            if not c.static:
-                s = c.stamps[-1]
-                if m is None or s < m:
-                    m = s
-            frame = c.entries[-1][0]
-            if frame in best:
-                raise self._loop()
-        frame = target
-        m2 = None
-        depth = 0
-        while frame not in best:
-            c = caches.get(frame)
-            if c is None:
-                raise self._connectivity(target, source)
-            if not c.static:
-                s = c.stamps[-1]
-                if m2 is None or s < m2:
-                    m2 = s
-            frame = c.entries[-1][0]
-            depth += 1
-            if depth > MAX_GRAPH_DEPTH:
-                raise self._loop()
-        m1 = best[frame]
-        if m1 is None:
-            return m2 or 0
-        if m2 is None:
-            return m1
-        return m1 if m1 < m2 else m2
-
     def _loop(self) -> LookupException:
         return LookupException(
             'The tf tree is invalid because it contains a loop.\n' + self._frames_as_string())
 
-    def _resolve(self, target: str, source: str, t: int) -> Pose:
-        """Return ``T_target_source`` at time ``t`` (> 0, or 0 for an all-static path)."""
+    def _walk(self, target: str, source: str, t: int,
+              gather: Callable[[object], tuple | None]) -> tuple[list, int, list]:
+        """Walk from ``source`` and ``target`` up to their lowest common frame (tf2's walk).
+
+        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: ``gather(cache)``
+        is called on each link's cache and returns a tuple whose first item is the link's
+        parent (the rest is the accumulator's datum), or None where the link has no data at
+        ``t``. The walk first climbs from the source, then from the target until it meets a
+        frame of the source's path. Returns ``(up, k, down)``: the items gathered from the
+        source (the first ``k`` lead to the common frame) and those from the target, in walk
+        order. The gatherers and the finalisers that turn the items into the answer:
+
+        - pose: ``cache.at(t)`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
+        - latest time: ``cache.latest_link()`` (newest parent, stamp or None), :func:`_min_stamp`;
+        - path check (``can_transform``): ``cache.sample_at(t)``, the walk's success alone;
+        - batch (vectorised): the newest parent and the cache, :meth:`_resolve_many`.
+
+        Raises tf2's errors: ExtrapolationException of the link without data, when the walk
+        from the target cannot reach the source's path; ConnectivityException when the two
+        frames have different roots; LookupException for a loop.
+        """
         caches = self._caches
-        chain: list[Pose] = []
+        up: list = []
         index = {source: 0}
         frame = source
         miss = None
@@ -788,137 +827,60 @@ class TransformBuffer:
             c = caches.get(frame)
             if c is None:
                 break
-            e = c.at(t)
-            if e is None:
+            item = gather(c)
+            if item is None:
                 miss = c
                 break
-            chain.append(e[1])
-            frame = e[0]
-            if frame in index:
-                raise self._loop()
-            index[frame] = len(chain)
-        else:
-            return tf2_sign(_compose_chain(chain, len(chain)))
-        frame = target
-        acc = None
-        depth = 0
-        while frame not in index:
-            c = caches.get(frame)
-            if c is None:
-                if miss is not None:
-                    cls, why = miss.miss(t)
-                    raise cls(why + _suffix(source, target))
-                raise self._connectivity(target, source)
-            e = c.at(t)
-            if e is None:
-                cls, why = c.miss(t)
-                raise cls(why + _suffix(source, target))
-            acc = e[1] if acc is None else compose(e[1], acc)
-            frame = e[0]
-            depth += 1
-            if depth > MAX_GRAPH_DEPTH:
-                raise self._loop()
-        src = _compose_chain(chain, index[frame])
-        if acc is None:
-            return tf2_sign(src)
-        return tf2_sign(inverse_compose(acc, src))
-
-    def _latest_path(self, target: str, source: str) -> tuple[list[str], list[str]]:
-        """Return the child frames of the links on the path by the newest parents.
-
-        ``(up, down)``: links walked from source up to the common ancestor, and from target up.
-        """
-        caches = self._caches
-        up: list[str] = []
-        index = {source: 0}
-        frame = source
-        while frame != target:
-            c = caches.get(frame)
-            if c is None:
-                break
-            up.append(frame)
-            frame = c.entries[-1][0]
+            up.append(item)
+            frame = item[0]
             if frame in index:
                 raise self._loop()
             index[frame] = len(up)
         else:
-            return up, []
-        down: list[str] = []
+            return up, len(up), _NO_ITEMS
+        down: list = []
         frame = target
         while frame not in index:
             c = caches.get(frame)
             if c is None:
+                if miss is not None:
+                    raise self._miss(miss, t, target, source)
                 raise self._connectivity(target, source)
-            down.append(frame)
-            frame = c.entries[-1][0]
+            item = gather(c)
+            if item is None:
+                raise self._miss(c, t, target, source)
+            down.append(item)
+            frame = item[0]
             if len(down) > MAX_GRAPH_DEPTH:
                 raise self._loop()
-        return up[:index[frame]], down
+        return up, index[frame], down
 
-    def _snapshot(self, child: str) -> tuple:
-        """Return numpy arrays of a dynamic cache, rebuilt only after it changed."""
-        c = self._caches[child]
-        snap = self._snapshots.get(child)
-        if snap is not None and snap[0] is c and snap[1] == c.version:
-            return snap
-        codes: dict[str, int] = {}
-        if len(c.parents) == 1:  # the usual case: one parent all along
-            codes[c.entries[0][0]] = 0
-            parent_codes = np.zeros(len(c.entries), dtype=np.int64)
-        else:
-            parent_codes = np.fromiter((codes.setdefault(p, len(codes)) for p, _ in c.entries),
-                                       dtype=np.int64, count=len(c.entries))
-        poses = np.array([e[1] for e in c.entries], dtype=float).reshape(-1, 7)
-        snap = (c, c.version, np.array(c.stamps, dtype=np.int64), poses, parent_codes, codes)
-        self._snapshots[child] = snap
-        return snap
+    @staticmethod
+    def _miss(cache: object, t: int, target: str, source: str) -> ExtrapolationException:
+        cls, why = cache.miss(t)
+        return cls(why + _suffix(source, target))
 
-    def _edges_at(self, child: str, times: np.ndarray,
-                  fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Evaluate one link at all times; mark in ``fallback`` times it cannot do alone."""
-        c = self._caches[child]
-        n = times.shape[0]
-        parent = c.entries[-1][0]
-        if c.static:
-            pose = c.entries[-1][1]
-            return (np.broadcast_to(np.array(pose[:4]), (n, 4)),
-                    np.broadcast_to(np.array(pose[4:]), (n, 3)))
-        _, _, stamps, poses, pcodes, codes = self._snapshot(child)
-        m = stamps.shape[0]
-        i = np.searchsorted(stamps, times, side='left')
-        i1 = np.minimum(i, m - 1)
-        exact = stamps[i1] == times
-        bad = (i == m) | ((i == 0) & ~exact)
-        i0 = np.where(exact, i1, np.maximum(i - 1, 0))
-        code = codes[parent]
-        p0 = pcodes[i0]
-        bad |= p0 != code
-        same = p0 == pcodes[i1]
-        s0 = stamps[i0]
-        span = stamps[i1] - s0
-        r = np.zeros(n)
-        interp = ~exact & ~bad & same & (span > 0)
-        r[interp] = (times[interp] - s0[interp]) / span[interp]
-        fallback |= bad
-        q, t = vec.interpolate(poses[i0, :4], poses[i0, 4:], poses[i1, :4], poses[i1, 4:], r)
-        return q, t
+    def _latest_common_time(self, target: str, source: str) -> int:
+        """Return the newest time all dynamic links on the path hold data (0: all static)."""
+        return _min_stamp(*self._walk(target, source, 0, _LATEST_LINK))
 
     def _resolve_many(self, target: str, source: str,
                       times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Look the path by the newest parents up at all ``times`` (the batch accumulator)."""
         n = times.shape[0]
-        up, down = self._latest_path(target, source)
+        up, k, down = self._walk(target, source, 0, _path_link)
         fallback = np.zeros(n, dtype=bool)
         src_q = np.zeros((n, 4))
         src_q[:, 0] = 1.0
         src_t = np.zeros((n, 3))
-        for k, child in enumerate(up):
-            q, t = self._edges_at(child, times, fallback)
-            src_q, src_t = (q, t) if k == 0 else vec.compose(q, t, src_q, src_t)
+        for i in range(k):
+            q, t = up[i][1].at_many(times, fallback)
+            src_q, src_t = (q, t) if i == 0 else vec.compose(q, t, src_q, src_t)
         if down:
             tgt_q = tgt_t = None
-            for k, child in enumerate(down):
-                q, t = self._edges_at(child, times, fallback)
-                tgt_q, tgt_t = (q, t) if k == 0 else vec.compose(q, t, tgt_q, tgt_t)
+            for i, (_, cache) in enumerate(down):
+                q, t = cache.at_many(times, fallback)
+                tgt_q, tgt_t = (q, t) if i == 0 else vec.compose(q, t, tgt_q, tgt_t)
             out_q, out_t = vec.inverse_compose(tgt_q, tgt_t, src_q, src_t)
         else:
             out_q, out_t = np.array(src_q), np.array(src_t)
@@ -926,7 +888,8 @@ class TransformBuffer:
         # Stamps the shared path cannot answer (extrapolation, re-parenting) go the scalar way,
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
-            pose = self._resolve(target, source, int(times[j]))
+            t = int(times[j])
+            pose = _compose_path(*self._walk(target, source, t, methodcaller('at', t)))
             out_q[j] = pose[:4]
             out_t[j] = pose[4:]
         return out_q, out_t
@@ -961,7 +924,7 @@ class TransformBuffer:
                     return None
                 raise self._unknown(frame, 'parent_of argument frame')
             if time_ns == 0:
-                return c.entries[-1][0]
+                return c.latest_parent()
             e = c.at(time_ns)
             if e is None:
                 cls, why = c.miss(time_ns)
@@ -986,7 +949,7 @@ class TransformBuffer:
             return {f: FrameInfo.of(f, c) for f, c in sorted(self._caches.items())}
 
     def _frames_as_string(self) -> str:
-        return ''.join(f'Frame {f} exists with parent {c.entries[-1][0]}.\n'
+        return ''.join(f'Frame {f} exists with parent {c.latest_parent()}.\n'
                        for f, c in self._caches.items())
 
     def all_frames_as_string(self) -> str:

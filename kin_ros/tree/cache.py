@@ -2,20 +2,29 @@
 
 A cache holds ``T_parent_child`` for one child frame. Every sample names its parent, so a frame
 can be re-parented over time. Stamps are integer nanoseconds. Samples are kept as
-``(parent, pose)`` pairs with ``pose`` a 7-tuple of floats (see :mod:`kin_ros.tree.pose_tuple`).
+``(parent, pose)`` pairs with ``pose`` a :data:`~kin_ros.tree.pose_tuple.PoseTuple`.
+
+The buffer uses a cache only through this interface (both classes have it):
+``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``len()``,
+``latest()``, ``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``,
+``latest_dynamic_stamp()``, ``rejects()``, ``prune()``, ``insert()``, ``at()``,
+``parent_at()``, ``miss()`` and ``at_many()`` (vectorised).
 """
 
 from bisect import bisect_left
 
+import numpy as np
+
+from kin_ros.tree import vectorised as vec
 from kin_ros.tree.exceptions import (
     BackwardExtrapolationException,
     ExtrapolationException,
     ForwardExtrapolationException,
     NoDataForExtrapolationException,
 )
-from kin_ros.tree.pose_tuple import Pose, interpolate
+from kin_ros.tree.pose_tuple import PoseTuple, interpolate
 
-Entry = tuple[str, Pose]
+Entry = tuple[str, PoseTuple]
 
 _NO_PARENTS: tuple[str, ...] = ()
 
@@ -29,7 +38,8 @@ class DynamicCache:
     """Time-sorted samples of one child frame, pruned to a window behind its newest stamp."""
 
     static = False
-    __slots__ = ('stamps', 'entries', 'parents', 'authority', 'cache_time_ns', 'version')
+    __slots__ = ('stamps', 'entries', 'parents', 'authority', 'cache_time_ns', 'version',
+                 '_arrays')
 
     def __init__(self, cache_time_ns: int) -> None:
         self.stamps: list[int] = []
@@ -38,6 +48,7 @@ class DynamicCache:
         self.authority = ''
         self.cache_time_ns = cache_time_ns
         self.version = 0
+        self._arrays: tuple | None = None
 
     def __len__(self) -> int:
         return len(self.stamps)
@@ -46,8 +57,16 @@ class DynamicCache:
         """Return the newest sample."""
         return self.entries[-1]
 
+    def latest_parent(self) -> str:
+        """Return the parent named by the newest sample."""
+        return self.entries[-1][0]
+
     def latest_stamp(self) -> int:
         """Return the newest stamp (ns)."""
+        return self.stamps[-1]
+
+    def latest_dynamic_stamp(self) -> int | None:
+        """Return the newest stamp (ns): the latest time this link holds data for."""
         return self.stamps[-1]
 
     def oldest_stamp(self) -> int:
@@ -154,6 +173,73 @@ class DynamicCache:
             return None
         return self.entries[i - 1][0]
 
+    def sample_at(self, t: int) -> Entry | None:
+        """Return the stored sample :meth:`at` starts from at ``t`` (not interpolated), or None.
+
+        Its parent is the one :meth:`at` names: the cheap gatherer of a path check.
+        """
+        stamps = self.stamps
+        i = bisect_left(stamps, t)
+        if i == len(stamps):
+            return None
+        if stamps[i] == t:
+            return self.entries[i]
+        if i == 0:
+            return None
+        return self.entries[i - 1]
+
+    def latest_link(self) -> tuple[str, int]:
+        """Return ``(newest parent, newest stamp)``: the latest-common-time gatherer."""
+        return self.entries[-1][0], self.stamps[-1]
+
+    def arrays(self) -> tuple:
+        """Return ``(version, stamps, poses (N, 7), parent codes, {parent: code})`` as numpy.
+
+        Rebuilt only after the samples changed.
+        """
+        snap = self._arrays
+        if snap is not None and snap[0] == self.version:
+            return snap
+        entries = self.entries
+        codes: dict[str, int] = {}
+        if len(self.parents) == 1:  # the usual case: one parent all along
+            codes[entries[0][0]] = 0
+            parent_codes = np.zeros(len(entries), dtype=np.int64)
+        else:
+            parent_codes = np.fromiter((codes.setdefault(p, len(codes)) for p, _ in entries),
+                                       dtype=np.int64, count=len(entries))
+        poses = np.array([e[1] for e in entries], dtype=float).reshape(-1, 7)
+        snap = (self.version, np.array(self.stamps, dtype=np.int64), poses, parent_codes, codes)
+        self._arrays = snap
+        return snap
+
+    def at_many(self, times: np.ndarray,
+                fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Evaluate ``T_parent_child`` at all ``times`` (ns) for the newest parent, vectorised.
+
+        Returns ``(quats (N, 4) wxyz, translations (N, 3))``. Times this cannot answer alone
+        (extrapolation, another parent at that time) are set True in ``fallback``.
+        """
+        n = times.shape[0]
+        _, stamps, poses, pcodes, codes = self.arrays()
+        m = stamps.shape[0]
+        i = np.searchsorted(stamps, times, side='left')
+        i1 = np.minimum(i, m - 1)
+        exact = stamps[i1] == times
+        bad = (i == m) | ((i == 0) & ~exact)
+        i0 = np.where(exact, i1, np.maximum(i - 1, 0))
+        code = codes[self.entries[-1][0]]
+        p0 = pcodes[i0]
+        bad |= p0 != code
+        same = p0 == pcodes[i1]
+        s0 = stamps[i0]
+        span = stamps[i1] - s0
+        r = np.zeros(n)
+        interp = ~exact & ~bad & same & (span > 0)
+        r[interp] = (times[interp] - s0[interp]) / span[interp]
+        fallback |= bad
+        return vec.interpolate(poses[i0, :4], poses[i0, 4:], poses[i1, :4], poses[i1, 4:], r)
+
     def miss_reason(self, t: int) -> str:
         """Explain, in tf2's words, why :meth:`at` returned None for time ``t``."""
         return self.miss(t)[1]
@@ -199,9 +285,17 @@ class StaticCache:
         """Return the sample."""
         return self.entries[-1]
 
+    def latest_parent(self) -> str:
+        """Return the parent of the sample."""
+        return self.entries[-1][0]
+
     def latest_stamp(self) -> int:
         """Return the stamp the sample was published with (ns)."""
         return self.stamps[-1]
+
+    def latest_dynamic_stamp(self) -> None:
+        """Return None: a static link holds at every time, it bounds no common time."""
+        return None
 
     def oldest_stamp(self) -> int:
         """Return the stamp the sample was published with (ns)."""
@@ -234,6 +328,22 @@ class StaticCache:
     def parent_at(self, t: int) -> str | None:
         """Return the parent, whatever the time."""
         return self._entry[0]
+
+    def sample_at(self, t: int) -> Entry | None:
+        """Return the sample, whatever the time."""
+        return self._entry
+
+    def latest_link(self) -> tuple[str, None]:
+        """Return ``(parent, None)``: a static link bounds no common time."""
+        return self._entry[0], None
+
+    def at_many(self, times: np.ndarray,
+                fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the sample at all ``times``: ``(quats (N, 4) wxyz, translations (N, 3))``."""
+        n = times.shape[0]
+        pose = self._entry[1]
+        return (np.broadcast_to(np.array(pose[:4]), (n, 4)),
+                np.broadcast_to(np.array(pose[4:]), (n, 3)))
 
     def miss_reason(self, t: int) -> str:
         """Never used: a static cache always answers."""

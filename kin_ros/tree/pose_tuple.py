@@ -1,23 +1,24 @@
 """Rigid transforms as plain float tuples, the buffer's hot-path representation.
 
-A pose is the 7-tuple ``(qw, qx, qy, qz, tx, ty, tz)``: a unit quaternion (scalar first) and a
-translation in metres, ``T_a_b`` mapping coordinates in frame b into frame a. Plain floats make
-composing a handful of transforms several times cheaper than numpy arrays or objects would; the
-buffer converts to :class:`kin_ros.geometry.Transform` only at its API boundary.
+A :data:`PoseTuple` is the 7-tuple ``(qw, qx, qy, qz, tx, ty, tz)``: a unit quaternion (scalar
+first) and a translation in metres, ``T_a_b`` mapping coordinates in frame b into frame a. Plain
+floats make composing a handful of transforms several times cheaper than numpy arrays or
+objects would; the buffer converts to :class:`kin_ros.geometry.Transform` only at its API boundary.
 """
 
 from math import acos, sin, sqrt
 
-Pose = tuple[float, float, float, float, float, float, float]
+#: ``(qw, qx, qy, qz, tx, ty, tz)`` of ``T_a_b``: unit quaternion scalar first, metres.
+PoseTuple = tuple[float, float, float, float, float, float, float]
 
-IDENTITY: Pose = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+IDENTITY: PoseTuple = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 # Above this |cos(half angle)| two rotations are so close that slerp's weights lose precision;
 # normalised linear interpolation then agrees with slerp to ~1e-13.
 _SLERP_LINEAR_ABOVE = 1.0 - 1e-10
 
 
-def compose(a: Pose, b: Pose) -> Pose:
+def compose(a: PoseTuple, b: PoseTuple) -> PoseTuple:
     """Return ``a * b`` (``T_x_z = T_x_y * T_y_z``)."""
     aw, ax, ay, az, atx, aty, atz = a
     bw, bx, by, bz, vx, vy, vz = b
@@ -36,7 +37,7 @@ def compose(a: Pose, b: Pose) -> Pose:
     )
 
 
-def inverse(a: Pose) -> Pose:
+def inverse(a: PoseTuple) -> PoseTuple:
     """Return ``a⁻¹`` (``T_b_a`` from ``T_a_b``)."""
     aw, ax, ay, az, tx, ty, tz = a
     # Rotate -t by the conjugate (w, -u).
@@ -51,7 +52,7 @@ def inverse(a: Pose) -> Pose:
             vz + aw * cz + ux * cy - uy * cx)
 
 
-def inverse_compose(a: Pose, b: Pose) -> Pose:
+def inverse_compose(a: PoseTuple, b: PoseTuple) -> PoseTuple:
     """Return ``a⁻¹ * b`` without forming the inverse (``T_y_z`` from ``T_x_y``, ``T_x_z``)."""
     aw, ax, ay, az, atx, aty, atz = a
     bw, bx, by, bz, btx, bty, btz = b
@@ -71,7 +72,7 @@ def inverse_compose(a: Pose, b: Pose) -> Pose:
     )
 
 
-def interpolate(a: Pose, b: Pose, ratio: float) -> Pose:
+def interpolate(a: PoseTuple, b: PoseTuple, ratio: float) -> PoseTuple:
     """Interpolate two poses: lerp of translation, shortest-arc slerp of rotation.
 
     ``ratio`` 0 gives ``a``, 1 gives ``b``; the result is what tf2's ``TimeCache`` gives between
@@ -100,7 +101,7 @@ def interpolate(a: Pose, b: Pose, ratio: float) -> Pose:
             atx + ratio * (btx - atx), aty + ratio * (bty - aty), atz + ratio * (btz - atz))
 
 
-def tf2_sign(p: Pose) -> Pose:
+def tf2_sign(p: PoseTuple) -> PoseTuple:
     """Return ``p`` with its quaternion's sign chosen as tf2 returns it (same rotation).
 
     tf2 keeps a looked-up rotation as a 3x3 matrix and converts it back with Shepperd's method:

@@ -1,14 +1,18 @@
-"""The result of a lookup: ``T_target_source`` with the time it holds for."""
+"""The result of a lookup: ``T_target_source`` with the time it holds for.
+
+:class:`LookupResult` is the core's value; the ROS message ``geometry_msgs/TransformStamped``
+is built from it only in ``kin_ros.ros``. ``StampedTransform`` is its former, deprecated name.
+"""
 
 import numpy as np
 
 from kin_ros.geometry import Quaternion, Transform
-from kin_ros.tree.pose_tuple import Pose
+from kin_ros.tree.pose_tuple import PoseTuple
 
 _new = object.__new__
 
 
-class StampedTransform:
+class LookupResult:
     """``T_target_source`` at ``stamp_ns``: ``transform`` maps source coordinates into target.
 
     ``stamp_ns`` (integer nanoseconds) is the time the lookup was evaluated at: the requested
@@ -24,7 +28,7 @@ class StampedTransform:
         """Wrap ``transform`` (``T_target_source``) stamped at ``stamp_ns`` (ns)."""
         q = transform.rotation
         t = transform.translation
-        self._pose: Pose = (float(q.w), float(q.x), float(q.y), float(q.z),
+        self._pose: PoseTuple = (float(q.w), float(q.x), float(q.y), float(q.z),
                             float(t[0]), float(t[1]), float(t[2]))
         self._transform: Transform | None = transform
         self.stamp_ns = int(stamp_ns)
@@ -32,8 +36,8 @@ class StampedTransform:
         self.source = source
 
     @classmethod
-    def _from_pose(cls, pose: Pose, stamp_ns: int, target: str,
-                   source: str) -> 'StampedTransform':
+    def _from_pose(cls, pose: PoseTuple, stamp_ns: int, target: str,
+                   source: str) -> 'LookupResult':
         st = _new(cls)
         st._pose = pose
         st._transform = None
@@ -62,12 +66,12 @@ class StampedTransform:
         """Translation of ``T_target_source`` in metres (source origin in target coordinates)."""
         return self._pose[4:]
 
-    def as_tuple(self) -> Pose:
+    def as_tuple(self) -> PoseTuple:
         """Return ``(qw, qx, qy, qz, tx, ty, tz)`` of ``T_target_source``."""
         return self._pose
 
     def __eq__(self, other: object) -> bool:
-        if not isinstance(other, StampedTransform):
+        if not isinstance(other, LookupResult):
             return NotImplemented
         return (self._pose == other._pose and self.stamp_ns == other.stamp_ns
                 and self.target == other.target and self.source == other.source)
@@ -76,6 +80,11 @@ class StampedTransform:
 
     def __repr__(self) -> str:
         qw, qx, qy, qz, tx, ty, tz = self._pose
-        return (f'StampedTransform(target={self.target!r}, source={self.source!r}, '
+        return (f'LookupResult(target={self.target!r}, source={self.source!r}, '
                 f'stamp_ns={self.stamp_ns}, rotation_wxyz=({qw:.6g}, {qx:.6g}, {qy:.6g}, '
                 f'{qz:.6g}), translation_xyz=({tx:.6g}, {ty:.6g}, {tz:.6g}))')
+
+
+#: Deprecated name of :class:`LookupResult` (read beside the message ``TransformStamped`` it was
+#: easy to confuse with it).
+StampedTransform = LookupResult

@@ -64,8 +64,10 @@ def test_lookup_ab_times_lookup_ba_is_identity(tree, t):
 def test_lookup_ac_is_lookup_ab_times_lookup_bc(tree, t):
     buf, a, b, c = tree
     T_ac = buf.lookup_transform(a, c, t).transform
+    # Through b the path may climb past the common frame of a and c and back: up to 16 links
+    # of translations up to 50 m, so rounding reaches ~1e-9 m (seen: 1.00001e-9).
     assert_close(T_ac, buf.lookup_transform(a, b, t).transform
-                 * buf.lookup_transform(b, c, t).transform)
+                 * buf.lookup_transform(b, c, t).transform, tol=1e-8)
 
 
 @settings(max_examples=60, deadline=None)
