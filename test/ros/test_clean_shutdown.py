@@ -28,12 +28,13 @@ def test_replay_interrupted_while_publishing(spawn, probe, sig):
     assert 'Traceback' not in spawn.output(proc), spawn.output(proc)
 
 
-def test_static_transform_publisher_interrupted(spawn, probe):
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_static_transform_publisher_interrupted(spawn, probe, sig):
     got = probe.collect_transforms('/tf_static', latched=True)
     proc = spawn([executable('static_transform_publisher'), '--x', '1', '--frame-id', 'a',
                   '--child-frame-id', 'b'])
     assert wait_for(lambda: got, timeout=20), spawn.output(proc)
-    assert spawn.stop(proc, signal.SIGINT) == 0, spawn.output(proc)
+    assert spawn.stop(proc, sig) == 0, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc), spawn.output(proc)
 
 
