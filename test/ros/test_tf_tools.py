@@ -118,7 +118,9 @@ def test_view_frames_writes_yaml_dot_and_pictures(spawn, tmp_path):
     dynamic = spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
     _publishers_up(spawn, static, dynamic)
     prefix = tmp_path / 'out' / 'frames'
-    code, out = _run(spawn, [executable('view_frames'), '-t', '3', '-o', prefix, '--3d',
+    # The tools listen for a fixed time from their start, discovery included: under a CPU burn
+    # view_frames -t 3 heard nothing (test-repeat). 10 s leaves discovery room.
+    code, out = _run(spawn, [executable('view_frames'), '-t', '10', '-o', prefix, '--3d',
                              'odom'], timeout=90)
     assert code == 0, out
     for suffix in ('.yaml', '.gv', '.png', '_3d.png'):
@@ -142,7 +144,8 @@ def test_tf_monitor_reports_rate_and_chain_delay(spawn):
     static = _static_publisher(spawn, 'base_link', 'sensor')
     dynamic = spawn([sys.executable, HELPER, 'dynamic', '--rate', '50'])
     _publishers_up(spawn, static, dynamic)
-    code, out = _run(spawn, [executable('tf_monitor'), 'odom', 'sensor', '-t', '4'], timeout=90)
+    code, out = _run(spawn, [executable('tf_monitor'), 'odom', 'sensor', '-t', '10'],
+                     timeout=90)
     assert code == 0, out
     assert 'Chain is: odom -> base_link -> sensor' in out
     m = re.search(rf'Frame: base_link, parent odom, published by (\S+), rate ({NUMBER}) Hz, '
