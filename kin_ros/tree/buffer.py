@@ -10,7 +10,6 @@ from collections.abc import Callable, Iterable
 import logging
 from math import inf, sqrt
 import operator
-from operator import methodcaller
 import threading
 import time
 
@@ -119,25 +118,26 @@ def _compose_path(up: list, k: int, down: list) -> PoseTuple:
     return tf2_sign(inverse_compose(acc, src))
 
 
-def _min_stamp(up: list, k: int, down: list) -> int:
-    """Finalise a latest-time walk: the oldest newest stamp of the dynamic links (0: none)."""
-    m = None
-    for i in range(k):
-        s = up[i][1]
-        if s is not None and (m is None or s < m):
-            m = s
-    for _, s in down:
-        if s is not None and (m is None or s < m):
-            m = s
-    return m or 0
+# The walk's gatherers: ``gather(cache, t) -> (parent, datum)``, None where the link has no
+# data at ``t``. Plain functions: called from Python code they cost less than a C wrapper.
+def _gather_pose(cache: object, t: int) -> tuple | None:
+    """Gather ``(parent, T_parent_child)`` at ``t``, interpolated (the pose accumulator)."""
+    return cache.at(t)
 
 
-_LATEST_LINK = methodcaller('latest_link')
+def _gather_sample(cache: object, t: int) -> tuple | None:
+    """Gather the stored sample whose parent holds at ``t`` (the path check, no math)."""
+    return cache.sample_at(t)
 
 
-def _path_link(cache: object) -> tuple:
+def _gather_latest(cache: object, t: int) -> tuple:
+    """Gather ``(newest parent, newest stamp or None if static)`` (the latest-time walk)."""
+    return cache.link
+
+
+def _gather_path(cache: object, t: int) -> tuple:
     """Gather the newest parent and the cache itself (the batch accumulator's datum)."""
-    return cache.latest_parent(), cache
+    return cache.link[0], cache
 
 
 class TransformBuffer:
@@ -517,7 +517,7 @@ class TransformBuffer:
         if target == source:
             return IDENTITY, time_ns or self._latest_stamp(target)
         t = time_ns or self._latest_common_time(target, source)
-        return _compose_path(*self._walk(target, source, t, methodcaller('at', t))), t
+        return _compose_path(*self._walk(target, source, t, _gather_pose)), t
 
     def can_transform(self, target: str, source: str, time_ns: int = 0, *,
                       return_reason: bool = False) -> bool | tuple[bool, str]:
@@ -549,7 +549,7 @@ class TransformBuffer:
             try:
                 self._require('canTransform', target, source)
                 t = time_ns or self._latest_common_time(target, source)
-                self._walk(target, source, t, methodcaller('sample_at', t))
+                self._walk(target, source, t, _gather_sample)
             except TransformException:
                 return False
             return True
@@ -798,60 +798,66 @@ class TransformBuffer:
             'The tf tree is invalid because it contains a loop.\n' + self._frames_as_string())
 
     def _walk(self, target: str, source: str, t: int,
-              gather: Callable[[object], tuple | None]) -> tuple[list, int, list]:
+              gather: Callable[[object, int], tuple | None]) -> tuple[list, int, list]:
         """Walk from ``source`` and ``target`` up to their lowest common frame (tf2's walk).
 
-        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: ``gather(cache)``
-        is called on each link's cache and returns a tuple whose first item is the link's
+        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: ``gather(cache,
+        t)`` is called on each link's cache and returns a tuple whose first item is the link's
         parent (the rest is the accumulator's datum), or None where the link has no data at
         ``t``. The walk first climbs from the source, then from the target until it meets a
         frame of the source's path. Returns ``(up, k, down)``: the items gathered from the
         source (the first ``k`` lead to the common frame) and those from the target, in walk
         order. The gatherers and the finalisers that turn the items into the answer:
 
-        - pose: ``cache.at(t)`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
-        - latest time: ``cache.latest_link()`` (newest parent, stamp or None), :func:`_min_stamp`;
-        - path check (``can_transform``): ``cache.sample_at(t)``, the walk's success alone;
-        - batch (vectorised): the newest parent and the cache, :meth:`_resolve_many`.
+        - pose: :func:`_gather_pose` (``cache.at(t)``, interpolated), :func:`_compose_path`;
+        - latest time: :func:`_gather_latest` (``cache.link``), :meth:`_latest_common_time`;
+        - path check (``can_transform``): :func:`_gather_sample`, the walk's success alone;
+        - batch (vectorised): :func:`_gather_path` (newest parent, cache), :meth:`_resolve_many`.
 
         Raises tf2's errors: ExtrapolationException of the link without data, when the walk
         from the target cannot reach the source's path; ConnectivityException when the two
         frames have different roots; LookupException for a loop.
         """
-        caches = self._caches
+        get = self._caches.get
         up: list = []
+        push = up.append
         index = {source: 0}
+        n = 0
         frame = source
         miss = None
         while frame != target:
-            c = caches.get(frame)
+            c = get(frame)
             if c is None:
                 break
-            item = gather(c)
+            item = gather(c, t)
             if item is None:
                 miss = c
                 break
-            up.append(item)
+            push(item)
+            n += 1
             frame = item[0]
             if frame in index:
                 raise self._loop()
-            index[frame] = len(up)
+            index[frame] = n
         else:
-            return up, len(up), _NO_ITEMS
+            return up, n, _NO_ITEMS
         down: list = []
+        push = down.append
+        n = 0
         frame = target
         while frame not in index:
-            c = caches.get(frame)
+            c = get(frame)
             if c is None:
                 if miss is not None:
                     raise self._miss(miss, t, target, source)
                 raise self._connectivity(target, source)
-            item = gather(c)
+            item = gather(c, t)
             if item is None:
                 raise self._miss(c, t, target, source)
-            down.append(item)
+            push(item)
             frame = item[0]
-            if len(down) > MAX_GRAPH_DEPTH:
+            n += 1
+            if n > MAX_GRAPH_DEPTH:
                 raise self._loop()
         return up, index[frame], down
 
@@ -861,14 +867,25 @@ class TransformBuffer:
         return cls(why + _suffix(source, target))
 
     def _latest_common_time(self, target: str, source: str) -> int:
-        """Return the newest time all dynamic links on the path hold data (0: all static)."""
-        return _min_stamp(*self._walk(target, source, 0, _LATEST_LINK))
+        """Return the newest time all dynamic links on the path hold data (0: all static).
+
+        The latest-time finaliser: the oldest of the newest stamps the walk gathered.
+        """
+        up, k, down = self._walk(target, source, 0, _gather_latest)
+        m = None
+        for _, s in (up if k == len(up) else up[:k]):
+            if s is not None and (m is None or s < m):
+                m = s
+        for _, s in down:
+            if s is not None and (m is None or s < m):
+                m = s
+        return m or 0
 
     def _resolve_many(self, target: str, source: str,
                       times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Look the path by the newest parents up at all ``times`` (the batch accumulator)."""
         n = times.shape[0]
-        up, k, down = self._walk(target, source, 0, _path_link)
+        up, k, down = self._walk(target, source, 0, _gather_path)
         fallback = np.zeros(n, dtype=bool)
         src_q = np.zeros((n, 4))
         src_q[:, 0] = 1.0
@@ -889,7 +906,7 @@ class TransformBuffer:
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
             t = int(times[j])
-            pose = _compose_path(*self._walk(target, source, t, methodcaller('at', t)))
+            pose = _compose_path(*self._walk(target, source, t, _gather_pose))
             out_q[j] = pose[:4]
             out_t[j] = pose[4:]
         return out_q, out_t

@@ -5,10 +5,11 @@ can be re-parented over time. Stamps are integer nanoseconds. Samples are kept a
 ``(parent, pose)`` pairs with ``pose`` a :data:`~kin_ros.tree.pose_tuple.PoseTuple`.
 
 The buffer uses a cache only through this interface (both classes have it):
-``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``len()``,
-``latest()``, ``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``,
-``latest_dynamic_stamp()``, ``rejects()``, ``prune()``, ``insert()``, ``at()``,
-``parent_at()``, ``miss()`` and ``at_many()`` (vectorised).
+``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``link``
+(read only: newest parent and stamp, None for a static link), ``len()``, ``latest()``,
+``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``, ``latest_dynamic_stamp()``,
+``rejects()``, ``prune()``, ``insert()``, ``at()``, ``sample_at()``, ``parent_at()``,
+``miss()`` and ``at_many()`` (vectorised).
 """
 
 from bisect import bisect_left
@@ -39,7 +40,7 @@ class DynamicCache:
 
     static = False
     __slots__ = ('stamps', 'entries', 'parents', 'authority', 'cache_time_ns', 'version',
-                 '_arrays')
+                 'link', '_arrays')
 
     def __init__(self, cache_time_ns: int) -> None:
         self.stamps: list[int] = []
@@ -48,6 +49,8 @@ class DynamicCache:
         self.authority = ''
         self.cache_time_ns = cache_time_ns
         self.version = 0
+        #: ``(newest parent, newest stamp)``: what the latest-common-time walk reads.
+        self.link: tuple[str, int] | None = None
         self._arrays: tuple | None = None
 
     def __len__(self) -> int:
@@ -128,11 +131,14 @@ class DynamicCache:
         if not stamps or stamp_ns > stamps[-1]:
             stamps.append(stamp_ns)
             entries.append(entry)
+            self.link = (parent, stamp_ns)
             return _NO_PARENTS
         i = bisect_left(stamps, stamp_ns)
         if stamps[i] == stamp_ns:
             old = entries[i]
             entries[i] = entry
+            if i == len(stamps) - 1:
+                self.link = (parent, stamp_ns)
             return self._forget([old])
         stamps.insert(i, stamp_ns)
         entries.insert(i, entry)
@@ -187,10 +193,6 @@ class DynamicCache:
         if i == 0:
             return None
         return self.entries[i - 1]
-
-    def latest_link(self) -> tuple[str, int]:
-        """Return ``(newest parent, newest stamp)``: the latest-common-time gatherer."""
-        return self.entries[-1][0], self.stamps[-1]
 
     def arrays(self) -> tuple:
         """Return ``(version, stamps, poses (N, 7), parent codes, {parent: code})`` as numpy.
@@ -268,7 +270,7 @@ class StaticCache:
     """The one sample of a static child frame: it holds at every time and never extrapolates."""
 
     static = True
-    __slots__ = ('stamps', 'entries', 'parents', 'authority', 'version', '_entry')
+    __slots__ = ('stamps', 'entries', 'parents', 'authority', 'version', 'link', '_entry')
 
     def __init__(self) -> None:
         self.stamps: list[int] = []
@@ -276,6 +278,8 @@ class StaticCache:
         self.parents: dict[str, int] = {}
         self.authority = ''
         self.version = 0
+        #: ``(parent, None)``: a static link bounds no common time.
+        self.link: tuple[str, None] | None = None
         self._entry: Entry | None = None
 
     def __len__(self) -> int:
@@ -316,6 +320,7 @@ class StaticCache:
         self.stamps[:] = [stamp_ns]
         self.entries[:] = [entry]
         self.parents = {entry[0]: 1}
+        self.link = (entry[0], None)
         self.version += 1
         if old is not None and old[0] != entry[0]:
             return (old[0],)
@@ -332,10 +337,6 @@ class StaticCache:
     def sample_at(self, t: int) -> Entry | None:
         """Return the sample, whatever the time."""
         return self._entry
-
-    def latest_link(self) -> tuple[str, None]:
-        """Return ``(parent, None)``: a static link bounds no common time."""
-        return self._entry[0], None
 
     def at_many(self, times: np.ndarray,
                 fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,10 +10,13 @@ from kin_ros.tree import (
     BackwardExtrapolationException,
     ConnectivityException,
     InvalidArgumentException,
+    Rejection,
+    RejectionCode,
     TransformBuffer,
 )
 
 S = 10**9
+R = RejectionCode
 
 
 def tf(x=0.0, y=0.0, yaw=0.0):
@@ -35,39 +38,49 @@ def buf():
     return b
 
 
-@pytest.mark.parametrize('pose, parent, child, stamp, code', [
-    ((1, 0, 0, 0, 0, 0, 0), 'a', 'a', 5 * S, 'TF_SELF_TRANSFORM'),
-    ((1, 0, 0, 0, 0, 0, 0), '/odom', 'odom', 5 * S, 'TF_SELF_TRANSFORM'),
-    ((1, 0, 0, 0, 0, 0, 0), 'odom', '', 5 * S, 'TF_NO_CHILD_FRAME_ID'),
-    ((1, 0, 0, 0, 0, 0, 0), '', 'x', 5 * S, 'TF_NO_FRAME_ID'),
-    ((1, 0, 0, 0, 0, 0, 0), '/', 'x', 5 * S, 'TF_NO_FRAME_ID'),
-    ((1, 0, 0, 0, math.nan, 0, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
-    ((1, 0, 0, 0, 0, math.inf, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
-    ((math.nan, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
-    ((1, 0, -math.inf, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_NAN_INPUT'),
-    ((0, 0, 0, 0, 1, 2, 3), 'odom', 'x', 5 * S, 'zero quaternion'),
+@pytest.mark.parametrize('pose, parent, child, stamp, code, text', [
+    ((1, 0, 0, 0, 0, 0, 0), 'a', 'a', 5 * S, R.SELF_TRANSFORM, ''),
+    ((1, 0, 0, 0, 0, 0, 0), '/odom', 'odom', 5 * S, R.SELF_TRANSFORM, ''),
+    ((1, 0, 0, 0, 0, 0, 0), 'odom', '', 5 * S, R.NO_CHILD_FRAME_ID, ''),
+    ((1, 0, 0, 0, 0, 0, 0), '', 'x', 5 * S, R.NO_FRAME_ID, ''),
+    ((1, 0, 0, 0, 0, 0, 0), '/', 'x', 5 * S, R.NO_FRAME_ID, ''),
+    ((1, 0, 0, 0, math.nan, 0, 0), 'odom', 'x', 5 * S, R.NAN_INPUT, ''),
+    ((1, 0, 0, 0, 0, math.inf, 0), 'odom', 'x', 5 * S, R.NAN_INPUT, ''),
+    ((math.nan, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, R.NAN_INPUT, ''),
+    ((1, 0, -math.inf, 0, 0, 0, 0), 'odom', 'x', 5 * S, R.NAN_INPUT, ''),
+    ((0, 0, 0, 0, 1, 2, 3), 'odom', 'x', 5 * S, R.DENORMALIZED_QUATERNION, 'zero quaternion'),
     # tf2's tolerance: |‖q‖² − 1| < 1e-2 (a norm of 1.005 is just outside).
-    ((1.0051, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_DENORMALIZED_QUATERNION'),
-    ((0.0, 0.0, 0.0, 0.9949, 0, 0, 0), 'odom', 'x', 5 * S, 'norm 0.9949'),
-    ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', -1, 'TF_BAD_STAMP'),
-    ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', 1.5e9, 'TF_BAD_INPUT'),
-    ((1, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, 'TF_BAD_INPUT'),
-    ((1, 0, 0, 0, 0, 0, 0), 'odom', None, 5 * S, 'TF_BAD_INPUT'),
+    ((1.0051, 0, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, R.DENORMALIZED_QUATERNION, ''),
+    ((0.0, 0.0, 0.0, 0.9949, 0, 0, 0), 'odom', 'x', 5 * S, R.DENORMALIZED_QUATERNION,
+     'norm 0.9949'),
+    ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', -1, R.BAD_STAMP, ''),
+    ((1, 0, 0, 0, 0, 0, 0), 'odom', 'x', 1.5e9, R.BAD_INPUT, ''),
+    ((1, 0, 0, 0, 0, 0), 'odom', 'x', 5 * S, R.BAD_INPUT, ''),
+    ((1, 0, 0, 0, 0, 0, 0), 'odom', None, 5 * S, R.BAD_INPUT, ''),
     # map is an ancestor of base_link: map <- base_link would close a loop.
-    ((1, 0, 0, 0, 0, 0, 0), 'base_link', 'map', 5 * S, 'TF_CYCLE'),
-    ((1, 0, 0, 0, 0, 0, 0), '/base_link', '/map', 5 * S, 'TF_CYCLE'),
+    ((1, 0, 0, 0, 0, 0, 0), 'base_link', 'map', 5 * S, R.CYCLE, ''),
+    ((1, 0, 0, 0, 0, 0, 0), '/base_link', '/map', 5 * S, R.CYCLE, ''),
     # odom is static: a dynamic insert for it is refused.
-    ((1, 0, 0, 0, 0, 0, 0), 'map', 'odom', 5 * S, 'TF_KIND_SWITCH'),
+    ((1, 0, 0, 0, 0, 0, 0), 'map', 'odom', 5 * S, R.KIND_SWITCH, ''),
 ])
-def test_refused_inserts_return_false_log_and_change_nothing(buf, caplog, pose, parent, child,
-                                                             stamp, code):
+def test_refused_inserts_are_rejections_logged_and_change_nothing(buf, caplog, pose, parent,
+                                                                   child, stamp, code, text):
     before = state(buf)
+    heard = []
+    buf.add_rejection_listener(heard.append)
     with caplog.at_level(logging.WARNING, logger='kin_ros.tree'):
         assert buf.set_transform_tuple(pose, parent, child, stamp) is False
+        rejection = buf.insert_tuple(pose, parent, child, stamp)
     assert state(buf) == before
-    assert code in buf.last_rejection
-    assert [r.name for r in caplog.records] == ['kin_ros.tree']
-    assert code in caplog.records[0].getMessage()
+    # The refusal is a value: its code, the child frame it named and the logged text.
+    assert isinstance(rejection, Rejection) and rejection.code is code
+    assert rejection.frame == (child.lstrip('/') if isinstance(child, str) else repr(child))
+    assert rejection.text.startswith(code.value) and text in rejection.text
+    assert heard == [rejection, rejection]  # listeners receive each refusal
+    assert buf.last_rejection == rejection.text  # the deprecated attribute still works
+    assert buf.rejection_counts == {code: 2}
+    assert [r.name for r in caplog.records] == ['kin_ros.tree']  # repeats at DEBUG
+    assert caplog.records[0].getMessage() == rejection.text
 
 
 def test_set_transform_rejects_what_is_not_a_transform(buf, caplog):
@@ -226,10 +239,17 @@ def test_authority_and_listener_and_change_count(buf):
     seen = []
     buf.add_listener(lambda *args: seen.append(args))
     buf.add_listener(lambda *args: 1 / 0)  # a failing listener must not break inserts
+    refused = []
+    buf.add_rejection_listener(lambda r: 1 / 0)
+    buf.add_rejection_listener(refused.append)
     n = buf.change_count
-    assert buf.set_transform(tf(), 'odom', 'base_link', 3 * S, authority='other')
+    assert buf.insert_tuple((1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), 'odom', 'base_link', 3 * S,
+                            authority='other') is None
     assert not buf.set_transform(tf(), 'odom', 'odom', 3 * S)
     assert seen == [('odom', 'base_link', 3 * S, False)]
+    assert [(r.code, r.frame) for r in refused] == [(RejectionCode.SELF_TRANSFORM, 'odom')]
+    buf.remove_rejection_listener(refused.append)
+    buf.remove_rejection_listener(refused.append)  # not registered any more: no error
     assert buf.change_count == n + 1
     assert buf.frame_info('base_link').authority == 'other'
 

@@ -3,7 +3,7 @@
 import math
 import random
 
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -11,7 +11,7 @@ from pytransform3d.transform_manager import TransformManager
 import pytransform3d.transformations as pt
 
 from kin_ros.geometry import Quaternion, Transform
-from kin_ros.tree import TransformBuffer
+from kin_ros.tree import ConnectivityException, ExtrapolationException, TransformBuffer
 
 S = 10**9
 
@@ -127,3 +127,124 @@ def test_deep_chain_composes_accurately():
     want_y = sum(math.sin(k * step) for k in range(200))
     assert T.translation == pytest.approx((want_x, want_y, 0.0), abs=1e-9)
     assert math.cos(T.yaw - 200 * step) == pytest.approx(1.0, abs=1e-12)
+
+
+def _edge_matrix(samples: list, t: int) -> np.ndarray | None:
+    """Brute force: one link's ``T_parent_child`` at ``t`` from its samples, None outside them.
+
+    ``samples``: ``[(stamp, q wxyz, p)]`` sorted by stamp, or one ``(None, q, p)`` for a static
+    link. Lerp of translation, shortest-arc slerp of rotation, as a 4x4 matrix.
+    """
+    if samples[0][0] is None:
+        q, p = samples[0][1], samples[0][2]
+    else:
+        stamps = [s for s, _, _ in samples]
+        if t < stamps[0] or t > stamps[-1]:
+            return None
+        k = max(i for i, s in enumerate(stamps) if s <= t)
+        if stamps[k] == t:
+            q, p = samples[k][1], samples[k][2]
+        else:
+            (s0, q0, p0), (s1, q1, p1) = samples[k], samples[k + 1]
+            r = (t - s0) / (s1 - s0)
+            if np.dot(q0, q1) < 0.0:
+                q1 = -q1
+            theta = math.acos(min(1.0, float(np.dot(q0, q1))))
+            if math.sin(theta) < 1e-9:
+                q = q0 + r * (q1 - q0)
+            else:
+                q = (math.sin((1 - r) * theta) * q0 + math.sin(r * theta) * q1) / math.sin(theta)
+            q = q / np.linalg.norm(q)
+            p = p0 + r * (p1 - p0)
+    w, x, y, z = q
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                 [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                 [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    T[:3, 3] = p
+    return T
+
+
+@st.composite
+def forests(draw):
+    """Draw 2..10 frames, each hanging from an earlier one (or, rarely, a new root).
+
+    Links are static or dynamic with 1..4 samples at distinct stamps in [1 s, 3 s]. Returns the
+    buffer, ``{child: (parent, samples)}`` and the frames the buffer knows.
+    """
+    n = draw(st.integers(2, 10))
+    unit = st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=4, max_size=4).filter(
+        lambda v: sum(c * c for c in v) > 0.01)
+    buf = TransformBuffer()
+    links = {}
+    for k in range(1, n):
+        if draw(st.integers(0, 9)) == 0:
+            continue  # f{k} starts a tree of its own
+        parent = f'f{draw(st.integers(0, k - 1))}'
+        if draw(st.booleans()):
+            stamps = [None]
+        else:
+            stamps = sorted(draw(st.sets(st.integers(1 * S, 3 * S), min_size=1, max_size=4)))
+        samples = []
+        for s in stamps:
+            q = np.array(draw(unit))
+            q /= np.linalg.norm(q)
+            p = np.array([draw(st.floats(-5.0, 5.0, allow_nan=False)) for _ in range(3)])
+            samples.append((s, q, p))
+            assert buf.set_transform_tuple((*q, *p), parent, f'f{k}', s or 0,
+                                           static=s is None)
+        links[f'f{k}'] = (parent, samples)
+    assume(links)
+    return buf, links, buf.frames()
+
+
+def _ancestors(links: dict, frame: str) -> list[str]:
+    """Return ``frame`` and its ancestors up to the root, in order."""
+    out = [frame]
+    while out[-1] in links:
+        out.append(links[out[-1]][0])
+    return out
+
+
+@settings(max_examples=200, deadline=None)
+@given(forests(), st.data())
+def test_the_walk_agrees_with_brute_force_composition_of_edges(forest, data):
+    buf, links, frames = forest
+    frame = st.sampled_from(frames)
+    target, source = data.draw(frame), data.draw(frame)
+    t = data.draw(st.integers(0, 4 * S))
+    up_s, up_t = _ancestors(links, source), _ancestors(links, target)
+    if source == target:
+        assert buf.lookup_transform(target, source, t).as_tuple() == (1.0, 0, 0, 0, 0, 0, 0)
+        return
+    if up_s[-1] != up_t[-1]:  # different roots
+        with pytest.raises((ConnectivityException, ExtrapolationException)):
+            buf.lookup_transform(target, source, t)
+        assert not buf.can_transform(target, source, t)
+        return
+    common = next(f for f in up_s if f in up_t)
+    path_s, path_t = up_s[:up_s.index(common)], up_t[:up_t.index(common)]
+    dynamic = [links[f][1] for f in path_s + path_t if links[f][1][0][0] is not None]
+    # Time 0 means the latest time every dynamic link of the path has data for.
+    want_t = t or min((samples[-1][0] for samples in dynamic), default=0)
+    assert buf.get_latest_common_time(target, source) == min(
+        (samples[-1][0] for samples in dynamic), default=0)
+    edges = {f: _edge_matrix(links[f][1], want_t) for f in path_s + path_t}
+    if any(T is None for T in edges.values()):
+        with pytest.raises(ExtrapolationException):
+            buf.lookup_transform(target, source, t)
+        assert not buf.can_transform(target, source, t)
+        return
+    T_common_source, T_common_target = np.eye(4), np.eye(4)
+    for f in path_s:
+        T_common_source = edges[f] @ T_common_source
+    for f in path_t:
+        T_common_target = edges[f] @ T_common_target
+    want = np.linalg.inv(T_common_target) @ T_common_source
+    got = buf.lookup_transform(target, source, t)
+    assert got.stamp_ns == want_t
+    assert np.allclose(got.transform.matrix(), want, atol=1e-9)
+    assert buf.can_transform(target, source, t)
+    q, p = buf.lookup_transforms(target, source, np.array([t]))
+    assert np.allclose(q[0], got.rotation_wxyz, atol=1e-12)
+    assert np.allclose(p[0], got.translation_xyz, atol=1e-9)
