@@ -144,7 +144,7 @@ class BareSketch:
 
 
 # ------------------------------------------------------------------ measures
-def lecture_trees(samples: int):
+def robots_trees(samples: int):
     """Build the seven-frame tree in kin_ros, the floor and pytransform3d (static, temporal)."""
     buf = TransformBuffer(cache_time_ns=3600 * S)
     bare = BareSketch()
@@ -285,8 +285,9 @@ def main() -> None:
     row('insert, `set_transform_tuple` (listener path)', ins_tup, ins_pt,
         'pytransform3d add_transform, default checks', '>= 10x faster')
 
-    # The lecture's seven-frame tree, 4-edge path C -> B -> A <- D <- E, interpolated.
-    buf7, bare, tm_static, tm_fast, ttm, stamps = lecture_trees(1000)
+    # Three robots in seven frames (A -> B -> C, A -> D -> E, A -> F -> G): the 4-edge path
+    # C -> B -> A <- D <- E, interpolated.
+    buf7, bare, tm_static, tm_fast, ttm, stamps = robots_trees(1000)
     tq = stamps[400] + 3_333_333  # between two samples on every edge
     ref = bare.lookup('E', 'C', tq)
     got = buf7.lookup_transform('E', 'C', tq).as_tuple()
@@ -297,13 +298,13 @@ def main() -> None:
     pt_checked = per_call_us(lambda: tm_static.get_transform('C', 'E'))
     tq_s = tq * 1e-9
     pt_temporal = per_call_us(lambda: ttm.get_transform_at_time('C', 'E', tq_s))
-    row('4-edge interpolated lookup (lecture tree)', ours4, floor4, 'bare pure-Python sketch',
+    row('4-edge interpolated lookup (7-frame tree)', ours4, floor4, 'bare pure-Python sketch',
         'within 1.5x')
-    row('4-edge interpolated lookup (lecture tree)', ours4, pt_fast,
+    row('4-edge interpolated lookup (7-frame tree)', ours4, pt_fast,
         'pytransform3d static get_transform, check=False', 'faster')
-    row('4-edge interpolated lookup (lecture tree)', ours4, pt_checked,
+    row('4-edge interpolated lookup (7-frame tree)', ours4, pt_checked,
         'pytransform3d static get_transform, default checks', 'faster')
-    row('4-edge interpolated lookup (lecture tree)', ours4, pt_temporal,
+    row('4-edge interpolated lookup (7-frame tree)', ours4, pt_temporal,
         'pytransform3d temporal, one stamp', 'faster')
     ours0 = per_call_us(lambda: buf7.lookup_transform('E', 'C'))
     row('4-edge lookup at time 0 (latest common time)', ours0, floor4,

@@ -25,7 +25,7 @@ def tf(x=0.0, y=0.0, yaw=0.0, z=0.0):
 
 
 def mat2d(x, y, yaw):
-    """Return the lecture's planar homogeneous matrix of a pose (x, y, theta)."""
+    """Return the planar homogeneous matrix of a pose (x, y, theta): yaw about z, then x, y."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0, x], [s, c, 0, y], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
@@ -106,7 +106,7 @@ def test_interpolating_between_different_parents_holds_the_older_sample():
 
 # ------------------------------------------------------------------ chains and trees
 def robots_tree():
-    """Build the lecture's three robots with seven frames: A->B->C, A->D->E, A->F->G.
+    """Build three robots in seven frames: A->B->C, A->D->E, A->F->G.
 
     A is the world; B, D, F the robots (moving); C, E, G a sensor on each (static mounts).
     """
@@ -125,7 +125,7 @@ def robots_tree():
     return buf, poses, mounts
 
 
-def test_lecture_three_robots_seven_frames_tree():
+def test_three_robots_seven_frames_tree():
     buf, poses, mounts = robots_tree()
     assert buf.frames() == list('ABCDEFG')
     assert [buf.parent_of(f) for f in 'ABCDEFG'] == [None, 'A', 'B', 'A', 'D', 'A', 'F']
@@ -141,7 +141,7 @@ def test_lecture_three_robots_seven_frames_tree():
     close(buf.lookup_transform('A', 'G', 12 * S), T['F'] @ M['G'])
     close(buf.lookup_transform('B', 'C', 12 * S), M['C'])
     close(buf.lookup_transform('C', 'B', 12 * S), np.linalg.inv(M['C']))
-    # The lecture's change of coordinates: a point seen by the sensor on E, in C.
+    # A change of coordinates: a point seen by the sensor on E, in C's frame.
     p_E = np.array([1.0, 2.0, 0.5])
     p_C = (want @ np.r_[p_E, 1.0])[:3]
     assert np.allclose(buf.transform_points(p_E, 'C', 'E', 12 * S), p_C, atol=1e-12)
@@ -278,7 +278,7 @@ def test_frames_of_different_trees_raise_connectivity(moving):
 def test_lookup_transform_full_two_robots_see_the_same_object():
     """Find where an object robot B saw at t1 is for robot C, which moved on, at t2.
 
-    The lecture's change of coordinates (^C p = ^C_A T ^A_B T ^B p) with the world A as the
+    The change of coordinates ^C p = ^C_A T ^A_B T ^B p, with the world A as the
     fixed frame, each robot's pose taken at its own time.
     """
     buf = TransformBuffer()
