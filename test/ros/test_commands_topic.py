@@ -206,12 +206,17 @@ def test_hz_bw_list_and_info(spawn, probe):
             break
         listed = cli('topic', 'list', '-t')
     assert set(wanted) <= set(listed.stdout.splitlines()), listed.stdout
-    for _ in range(4):     # subscribed: the probe and bw
-        if info.stdout.splitlines()[2:3] == ['Subscription count: 2']:
+    expected_info = ('Type: nav_msgs/msg/Odometry\nPublisher count: 1\n'
+                     'Subscription count: 2\n')   # subscribed: the probe and bw
+    for _ in range(4):     # the publisher and both subscriptions discovered
+        if info.stdout == expected_info:
             break
         info = cli('topic', 'info', '/cmd_hz/odom')
-    assert info.stdout == ('Type: nav_msgs/msg/Odometry\nPublisher count: 1\n'
-                           'Subscription count: 2\n'), info.stdout
+    assert info.stdout == expected_info, info.stdout
+    for _ in range(4):
+        if 'Endpoint type: PUBLISHER\n' in verbose.stdout:
+            break
+        verbose = cli('topic', 'info', '/cmd_hz/odom', '-v')
     publisher = verbose.stdout.split('\n\n')[2]
     assert publisher.startswith('Node name: sim\nNode namespace: /cmd_hz\n'
                                 'Topic type: nav_msgs/msg/Odometry\n'), verbose.stdout
