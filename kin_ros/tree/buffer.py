@@ -118,28 +118,6 @@ def _compose_path(up: list, k: int, down: list) -> PoseTuple:
     return tf2_sign(inverse_compose(acc, src))
 
 
-# The walk's gatherers: ``gather(cache, t) -> (parent, datum)``, None where the link has no
-# data at ``t``. Plain functions: called from Python code they cost less than a C wrapper.
-def _gather_pose(cache: object, t: int) -> tuple | None:
-    """Gather ``(parent, T_parent_child)`` at ``t``, interpolated (the pose accumulator)."""
-    return cache.at(t)
-
-
-def _gather_sample(cache: object, t: int) -> tuple | None:
-    """Gather the stored sample whose parent holds at ``t`` (the path check, no math)."""
-    return cache.sample_at(t)
-
-
-def _gather_latest(cache: object, t: int) -> tuple:
-    """Gather ``(newest parent, newest stamp or None if static)`` (the latest-time walk)."""
-    return cache.link
-
-
-def _gather_path(cache: object, t: int) -> tuple:
-    """Gather the newest parent and the cache itself (the batch accumulator's datum)."""
-    return cache.link[0], cache
-
-
 class TransformBuffer:
     """A thread-safe buffer of time-stamped transforms forming a tree (tf2's ``BufferCore``).
 
@@ -487,9 +465,12 @@ class TransformBuffer:
         if time_ns.__class__ is not int or time_ns < 0:
             time_ns = _time_arg(time_ns, 'lookup_transform')
         with self._lock:
-            if target != source:  # tf2: a frame to itself is identity, known or not
+            if target == source:  # tf2: a frame to itself is identity, known or not
+                pose, t = IDENTITY, time_ns or self._latest_stamp(target)
+            else:
                 self._require('lookupTransform', target, source)
-            pose, t = self._lookup_locked(target, source, time_ns)
+                t = time_ns or self._latest_common_time(target, source)
+                pose = _compose_path(*self._walk(target, source, t, 'at'))
         return LookupResult._from_pose(pose, t, target, source)
 
     def lookup_transform_full(self, target: str, target_time_ns: int, source: str,
@@ -517,7 +498,7 @@ class TransformBuffer:
         if target == source:
             return IDENTITY, time_ns or self._latest_stamp(target)
         t = time_ns or self._latest_common_time(target, source)
-        return _compose_path(*self._walk(target, source, t, _gather_pose)), t
+        return _compose_path(*self._walk(target, source, t, 'at')), t
 
     def can_transform(self, target: str, source: str, time_ns: int = 0, *,
                       return_reason: bool = False) -> bool | tuple[bool, str]:
@@ -549,7 +530,7 @@ class TransformBuffer:
             try:
                 self._require('canTransform', target, source)
                 t = time_ns or self._latest_common_time(target, source)
-                self._walk(target, source, t, _gather_sample)
+                self._walk(target, source, t, 'sample_at')
             except TransformException:
                 return False
             return True
@@ -798,21 +779,22 @@ class TransformBuffer:
             'The tf tree is invalid because it contains a loop.\n' + self._frames_as_string())
 
     def _walk(self, target: str, source: str, t: int,
-              gather: Callable[[object, int], tuple | None]) -> tuple[list, int, list]:
+              gather: str) -> tuple[list, int, list]:
         """Walk from ``source`` and ``target`` up to their lowest common frame (tf2's walk).
 
-        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: ``gather(cache,
-        t)`` is called on each link's cache and returns a tuple whose first item is the link's
-        parent (the rest is the accumulator's datum), or None where the link has no data at
-        ``t``. The walk first climbs from the source, then from the target until it meets a
-        frame of the source's path. Returns ``(up, k, down)``: the items gathered from the
-        source (the first ``k`` lead to the common frame) and those from the target, in walk
-        order. The gatherers and the finalisers that turn the items into the answer:
+        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: the cache method
+        named ``gather`` is called with ``t`` on each link's cache; it returns a tuple whose
+        first item is the link's parent (the rest is the accumulator's datum), or None where
+        the link has no data at ``t``. The walk first climbs from the source, then from the
+        target until it meets a frame of the source's path. Returns ``(up, k, down)``: the
+        items gathered from the source (the first ``k`` lead to the common frame) and those
+        from the target, in walk order. The gatherers and the finalisers that turn the items
+        into the answer:
 
-        - pose: :func:`_gather_pose` (``cache.at(t)``, interpolated), :func:`_compose_path`;
-        - latest time: :func:`_gather_latest` (``cache.link``), :meth:`_latest_common_time`;
-        - path check (``can_transform``): :func:`_gather_sample`, the walk's success alone;
-        - batch (vectorised): :func:`_gather_path` (newest parent, cache), :meth:`_resolve_many`.
+        - pose: ``'at'`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
+        - latest time: ``'link_at'`` (newest parent and stamp), :meth:`_latest_common_time`;
+        - path check (``can_transform``): ``'sample_at'`` (no math), the walk's success alone;
+        - batch (vectorised): ``'path_at'`` (newest parent, the cache), :meth:`_resolve_many`.
 
         Raises tf2's errors: ExtrapolationException of the link without data, when the walk
         from the target cannot reach the source's path; ConnectivityException when the two
@@ -829,7 +811,7 @@ class TransformBuffer:
             c = get(frame)
             if c is None:
                 break
-            item = gather(c, t)
+            item = getattr(c, gather)(t)
             if item is None:
                 miss = c
                 break
@@ -851,7 +833,7 @@ class TransformBuffer:
                 if miss is not None:
                     raise self._miss(miss, t, target, source)
                 raise self._connectivity(target, source)
-            item = gather(c, t)
+            item = getattr(c, gather)(t)
             if item is None:
                 raise self._miss(c, t, target, source)
             push(item)
@@ -871,7 +853,7 @@ class TransformBuffer:
 
         The latest-time finaliser: the oldest of the newest stamps the walk gathered.
         """
-        up, k, down = self._walk(target, source, 0, _gather_latest)
+        up, k, down = self._walk(target, source, 0, 'link_at')
         m = None
         for _, s in (up if k == len(up) else up[:k]):
             if s is not None and (m is None or s < m):
@@ -885,7 +867,7 @@ class TransformBuffer:
                       times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Look the path by the newest parents up at all ``times`` (the batch accumulator)."""
         n = times.shape[0]
-        up, k, down = self._walk(target, source, 0, _gather_path)
+        up, k, down = self._walk(target, source, 0, 'path_at')
         fallback = np.zeros(n, dtype=bool)
         src_q = np.zeros((n, 4))
         src_q[:, 0] = 1.0
@@ -906,7 +888,7 @@ class TransformBuffer:
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
             t = int(times[j])
-            pose = _compose_path(*self._walk(target, source, t, _gather_pose))
+            pose = _compose_path(*self._walk(target, source, t, 'at'))
             out_q[j] = pose[:4]
             out_t[j] = pose[4:]
         return out_q, out_t

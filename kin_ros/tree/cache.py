@@ -8,8 +8,9 @@ The buffer uses a cache only through this interface (both classes have it):
 ``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``link``
 (read only: newest parent and stamp, None for a static link), ``len()``, ``latest()``,
 ``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``, ``latest_dynamic_stamp()``,
-``rejects()``, ``prune()``, ``insert()``, ``at()``, ``sample_at()``, ``parent_at()``,
-``miss()`` and ``at_many()`` (vectorised).
+``rejects()``, ``prune()``, ``insert()``, ``parent_at()``, ``miss()``, ``at_many()``
+(vectorised) and the walk's gatherers ``at()``, ``sample_at()``, ``link_at()``, ``path_at()``
+(each ``(t) -> (parent, datum)``, None without data at ``t``).
 """
 
 from bisect import bisect_left
@@ -179,12 +180,16 @@ class DynamicCache:
             return None
         return self.entries[i - 1][0]
 
-    def sample_at(self, t: int) -> Entry | None:
+    def sample_at(self, t: int) -> tuple | None:
         """Return the stored sample :meth:`at` starts from at ``t`` (not interpolated), or None.
 
-        Its parent is the one :meth:`at` names: the cheap gatherer of a path check.
+        Its parent is the one :meth:`at` names: the cheap gatherer of a path check. With one
+        parent all along (the usual case) only the range is checked, and :attr:`link` stands
+        for the sample.
         """
         stamps = self.stamps
+        if len(self.parents) == 1:
+            return self.link if stamps[0] <= t <= stamps[-1] else None
         i = bisect_left(stamps, t)
         if i == len(stamps):
             return None
@@ -194,6 +199,14 @@ class DynamicCache:
             return None
         return self.entries[i - 1]
 
+
+    def link_at(self, t: int) -> tuple:
+        """Return :attr:`link` whatever ``t``: the latest-common-time walk's gatherer."""
+        return self.link
+
+    def path_at(self, t: int) -> tuple:
+        """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
+        return self.link[0], self
     def arrays(self) -> tuple:
         """Return ``(version, stamps, poses (N, 7), parent codes, {parent: code})`` as numpy.
 
@@ -338,6 +351,14 @@ class StaticCache:
         """Return the sample, whatever the time."""
         return self._entry
 
+
+    def link_at(self, t: int) -> tuple:
+        """Return :attr:`link` whatever ``t``: the latest-common-time walk's gatherer."""
+        return self.link
+
+    def path_at(self, t: int) -> tuple:
+        """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
+        return self.link[0], self
     def at_many(self, times: np.ndarray,
                 fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the sample at all ``times``: ``(quats (N, 4) wxyz, translations (N, 3))``."""
