@@ -49,7 +49,7 @@ test-ros: setup setup-browser
 N ?= 10
 LOAD ?= 2
 TESTS ?= test/ros
-test-repeat: setup
+test-repeat: setup setup-browser
 	$(PY) test/tools/repeat.py --runs $(N) --load $(LOAD) $(TESTS)
 
 lint: setup
