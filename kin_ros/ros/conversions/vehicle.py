@@ -194,13 +194,7 @@ def update_odometry(msg: Odometry, stamp_ns: int, pose: tuple[float, float, floa
     The orientation is the yaw rotation about z, as ``Quaternion.from_yaw``; returns ``msg``.
     """
     _set_stamp(msg.header.stamp, stamp_ns)
-    p = msg.pose.pose
-    x, y, yaw = pose
-    p.position.x = float(x)
-    p.position.y = float(y)
-    h = 0.5 * float(yaw)
-    p.orientation.z = math.sin(h)
-    p.orientation.w = math.cos(h)
+    _set_planar_pose(msg.pose.pose.position, msg.pose.pose.orientation, pose)
     t = msg.twist.twist
     t.linear.x = float(v)
     t.angular.z = float(w)
@@ -210,14 +204,22 @@ def update_odometry(msg: Odometry, stamp_ns: int, pose: tuple[float, float, floa
 def update_pose2d_transform(msg, stamp_ns: int, pose: tuple[float, float, float]):
     """Refill a ``TransformStamped`` with a planar pose (m, rad) and ``stamp_ns``; return it."""
     _set_stamp(msg.header.stamp, stamp_ns)
-    tr = msg.transform
-    x, y, yaw = pose
-    tr.translation.x = float(x)
-    tr.translation.y = float(y)
-    h = 0.5 * float(yaw)
-    tr.rotation.z = math.sin(h)
-    tr.rotation.w = math.cos(h)
+    _set_planar_pose(msg.transform.translation, msg.transform.rotation, pose)
     return msg
+
+
+def _set_planar_pose(position, orientation, pose: tuple[float, float, float]) -> None:
+    """Write a planar pose (x, y in m, yaw in rad about z) into a point and a quaternion.
+
+    Only x, y of ``position`` and z, w of ``orientation`` are written: the other fields of a
+    message refilled in place stay 0 from ``odometry_msg`` / the planar transform builder.
+    """
+    x, y, yaw = pose
+    position.x = float(x)
+    position.y = float(y)
+    h = 0.5 * float(yaw)
+    orientation.z = math.sin(h)
+    orientation.w = math.cos(h)
 
 
 def update_joint_state(msg: JointState, stamp_ns: int, positions: Sequence[float],
