@@ -3,7 +3,7 @@
 Prints a Markdown section (measure | kin_ros | peer or floor | ratio | goal). Every figure is
 measured in this run, on the same inputs. Timings are printed, never asserted.
 
-Goals (issue 3): single-object calls at least as fast as scipy's single-object calls
+Goals: single-object calls at least as fast as scipy's single-object calls
 (ratio <= 1); ``Transform.apply`` on 1e6 points within 3x of a plain numpy copy of the same
 arrays (the memory-bound floor).
 """

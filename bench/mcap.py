@@ -1,12 +1,12 @@
 """Benchmark MCAP recording, reading and replay beside their bare floors, measured in this run.
 
 Prints a Markdown section (measure | kin_ros | peer or floor | ratio | goal). Timings are
-printed, never asserted. Goals (issue 7):
+printed, never asserted. Goals:
 
 - ``mcap_record`` keeps >= 90 % of a bare rclpy raw subscriber's receive rate, and loses
   nothing at a rate below it;
 - ``read_messages`` within 1.2x of the bare ``mcap`` reader plus ``deserialize_message``;
-- (issue 14) reading a file with one bad chunk in the middle costs <= 1.2x reading it
+- reading a file with one bad chunk in the middle costs <= 1.2x reading it
   undamaged, and salvages every message outside the bad chunk (``bench/mcap.py read`` runs
   only the reading rows);
 - replay at ``--rate 1``: inter-message timing error within 2x of a bare sleep-until-deadline

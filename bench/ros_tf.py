@@ -1,6 +1,6 @@
 """Benchmark kin_ros.ros against tf2_ros: Buffer calls, and listener throughput on ``/tf``.
 
-1. **Buffer** (issue 13's workload): the lecture's 7-frame tree ``A->B->C, A->D->E, A->F->G``,
+1. **Buffer**: the 7-frame tree ``A->B->C, A->D->E, A->F->G``,
    six dynamic edges at 100 Hz for 2 s of stamps; ``lookup_transform('E', 'C', t)`` between
    samples (4 edges, interpolated), ``can_transform`` of the same, ``set_transform`` of a
    pre-built message with a new stamp. Best of 5 repeats, microseconds per call.
@@ -318,7 +318,7 @@ def main() -> int:
     tf2 = _run_json(*peer, ['buffer', 'tf2_ros']) if peer else None
 
     print('## ROS transforms (kin_ros.ros)\n')
-    print("Buffer calls on issue 13's workload (7 frames, six dynamic edges at 100 Hz, 2 s of "
+    print('Buffer calls on the 7-frame tree (six dynamic edges at 100 Hz, 2 s of '
           'stamps; a 4-edge lookup between samples), best of 5, each Buffer in its own process. '
           + ('Peer: the real tf2_ros (C++ BufferCore under its Python Buffer), '
              f'{peer[0]}.\n' if peer else 'No tf2_ros found: floors only.\n'))

@@ -131,8 +131,8 @@ def rpy_from_floats(m: list[list[float]], alternative: bool = False,
 def matrix_to_rpy(R: object, alternative: bool = False, *, warn: bool = False) -> RPYAngles:
     """Return ``(roll, pitch, yaw)`` in radians with ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
 
-    ``alternative=False`` gives pitch in [-pi/2, pi/2] (ERRATA 7:
-    ``pitch = atan2(-r31, sqrt(r11^2 + r21^2))``, ``yaw = atan2(r21, r11)``,
+    ``alternative=False`` gives pitch in [-pi/2, pi/2]
+    (``pitch = atan2(-r31, sqrt(r11^2 + r21^2))``, ``yaw = atan2(r21, r11)``,
     ``roll = atan2(r32, r33)``); ``alternative=True`` the other set, ``pi - pitch`` with yaw
     and roll shifted by pi (all wrapped to [-pi, pi]). At gimbal lock (|pitch| = pi/2) the
     result has ``degenerate=True``, roll = 0 and the yaw that reproduces R; with ``warn=True``
@@ -161,9 +161,9 @@ def matrix_to_euler_zyz(R: object, alternative: bool = False, *,
                         warn: bool = False) -> EulerZYZ:
     """Return ``(alpha, beta, gamma)`` in radians with ``R = Rz(alpha) Ry(beta) Rz(gamma)``.
 
-    ``alternative=False`` is the lecture's set, beta in [0, pi]:
+    ``alternative=False`` is the set with beta in [0, pi]:
     ``alpha = atan2(r23, r13)``, ``beta = atan2(sqrt(r13^2 + r23^2), r33)``,
-    ``gamma = atan2(r32, -r31)``; ``alternative=True`` is ERRATA 6's set, beta in [-pi, 0]:
+    ``gamma = atan2(r32, -r31)``; ``alternative=True`` is the second set, beta in [-pi, 0]:
     ``alpha = atan2(-r23, -r13)``, ``beta = atan2(-sqrt(r13^2 + r23^2), r33)``,
     ``gamma = atan2(-r32, r31)``. At gimbal lock (beta = k pi) the result has
     ``degenerate=True``, gamma = 0 and the alpha that reproduces R; with ``warn=True`` a

@@ -1,4 +1,4 @@
-"""Quaternion ``w + x i + y j + z k`` (scalar first, the lecture's ``a + bi + cj + dk``).
+"""Quaternion ``w + x i + y j + z k`` (scalar first, as ``a + bi + cj + dk``).
 
 ROS messages store ``x, y, z, w`` (scalar last): convert only with the explicitly named
 :meth:`Quaternion.from_xyzw` and :attr:`Quaternion.xyzw`.
@@ -64,7 +64,8 @@ def _unit(w: float, x: float, y: float, z: float) -> 'Quaternion':
 def quaternion_from_floats(m: Sequence[Sequence[float]]) -> 'Quaternion':
     """Return the unit quaternion (w >= 0) of a rotation given as nested float rows (Shepperd).
 
-    Branches on the largest of (trace, r11, r22, r33) (ERRATA 3), so it is exact at 180 degrees.
+    Branches on the largest of (trace, r11, r22, r33), so it stays exact at 180 degrees, where
+    ``w = sqrt(1 + trace) / 2`` is 0 and dividing by ``4 w`` fails.
     """
     (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = m
     tr = r11 + r22 + r33
@@ -296,8 +297,8 @@ class Quaternion:
     def to_axis_angle(self) -> tuple[np.ndarray, float]:
         """Return ``(axis, angle)``: unit axis (3,) and angle in [0, pi] radians.
 
-        ``angle = 2 atan2(|(x, y, z)|, |w|)`` (ERRATA 4, accurate near 0); at angle 0 the axis
-        is the fixed ``[1, 0, 0]``.
+        ``angle = 2 atan2(|(x, y, z)|, |w|)`` (accurate near 0, where ``2 acos(w)`` loses
+        digits); at angle 0 the axis is the fixed ``[1, 0, 0]``.
         """
         c = self.canonical()
         w, x, y, z = c._w, c._x, c._y, c._z

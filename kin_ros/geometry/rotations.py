@@ -159,7 +159,7 @@ def nearest_rotation(M: object) -> np.ndarray:
     """Return the rotation matrix closest to ``M`` in the Frobenius norm (SVD projection).
 
     ``M = U S V^T`` gives ``R = U diag(1, 1, det(U V^T)) V^T``. Use it for matrices that are
-    rotations only to a few digits (such as the lecture's 4-digit examples) before passing them
+    rotations only to a few digits (such as matrices printed to 4 digits) before passing them
     to the strict constructors. Raises GeometryError for a wrong shape, non-finite entries, or
     rank < 2 (no unique nearest rotation).
     """

@@ -137,7 +137,7 @@ class Transform:
         return _transform(q * other._q, (rx + tx, ry + ty, rz + tz))
 
     def inverse(self) -> 'Transform':
-        """Return ``T_b_a``: ``R^T`` and ``-R^T t`` (ERRATA 5)."""
+        """Return ``T_b_a``: ``R^T`` and ``-R^T t``."""
         qi = self._q.conjugate()
         x, y, z = qi._rotate_floats(*self._t)
         return _transform(qi, (-x, -y, -z))
