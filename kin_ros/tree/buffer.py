@@ -102,6 +102,16 @@ def _suffix(source: str, target: str) -> str:
 _NO_ITEMS: list = []  # the walk's ``down`` when the target is on the source's path
 
 
+def _gatherer(name: str) -> dict:
+    """Map each cache class to its method ``name`` (a plain function: the cheapest call)."""
+    return {cls: getattr(cls, name) for cls in (DynamicCache, StaticCache)}
+
+
+_AT = _gatherer('at')
+_SAMPLE_AT = _gatherer('sample_at')
+_PATH_AT = _gatherer('path_at')
+
+
 def _compose_path(up: list, k: int, down: list) -> PoseTuple:
     """Finalise a pose walk: ``T_common_target⁻¹ * T_common_source`` with tf2's sign."""
     if k == 0:
@@ -470,7 +480,7 @@ class TransformBuffer:
             else:
                 self._require('lookupTransform', target, source)
                 t = time_ns or self._latest_common_time(target, source)
-                pose = _compose_path(*self._walk(target, source, t, 'at'))
+                pose = _compose_path(*self._walk(target, source, t, _AT))
         return LookupResult._from_pose(pose, t, target, source)
 
     def lookup_transform_full(self, target: str, target_time_ns: int, source: str,
@@ -498,7 +508,7 @@ class TransformBuffer:
         if target == source:
             return IDENTITY, time_ns or self._latest_stamp(target)
         t = time_ns or self._latest_common_time(target, source)
-        return _compose_path(*self._walk(target, source, t, 'at')), t
+        return _compose_path(*self._walk(target, source, t, _AT)), t
 
     def can_transform(self, target: str, source: str, time_ns: int = 0, *,
                       return_reason: bool = False) -> bool | tuple[bool, str]:
@@ -530,7 +540,7 @@ class TransformBuffer:
             try:
                 self._require('canTransform', target, source)
                 t = time_ns or self._latest_common_time(target, source)
-                self._walk(target, source, t, 'sample_at')
+                self._walk(target, source, t, _SAMPLE_AT)
             except TransformException:
                 return False
             return True
@@ -779,11 +789,13 @@ class TransformBuffer:
             'The tf tree is invalid because it contains a loop.\n' + self._frames_as_string())
 
     def _walk(self, target: str, source: str, t: int,
-              gather: str) -> tuple[list, int, list]:
+              gather: dict | None) -> tuple[list, int, list]:
         """Walk from ``source`` and ``target`` up to their lowest common frame (tf2's walk).
 
-        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: the cache method
-        named ``gather`` is called with ``t`` on each link's cache; it returns a tuple whose
+        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: a gatherer (one of
+        the cache methods below, ``gather`` maps each cache class to its function; None reads
+        ``cache.link``, a call saved) is called with ``t`` on each link's cache; it returns a
+        tuple whose
         first item is the link's parent (the rest is the accumulator's datum), or None where
         the link has no data at ``t``. The walk first climbs from the source, then from the
         target until it meets a frame of the source's path. Returns ``(up, k, down)``: the
@@ -791,10 +803,10 @@ class TransformBuffer:
         from the target, in walk order. The gatherers and the finalisers that turn the items
         into the answer:
 
-        - pose: ``'at'`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
-        - latest time: ``'link_at'`` (newest parent and stamp), :meth:`_latest_common_time`;
-        - path check (``can_transform``): ``'sample_at'`` (no math), the walk's success alone;
-        - batch (vectorised): ``'path_at'`` (newest parent, the cache), :meth:`_resolve_many`.
+        - pose: ``at`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
+        - latest time: ``link`` (newest parent and stamp), :meth:`_latest_common_time`;
+        - path check (``can_transform``): ``sample_at`` (no math), the walk's success alone;
+        - batch (vectorised): ``path_at`` (newest parent, the cache), :meth:`_resolve_many`.
 
         Raises tf2's errors: ExtrapolationException of the link without data, when the walk
         from the target cannot reach the source's path; ConnectivityException when the two
@@ -811,7 +823,7 @@ class TransformBuffer:
             c = get(frame)
             if c is None:
                 break
-            item = getattr(c, gather)(t)
+            item = c.link if gather is None else gather[c.__class__](c, t)
             if item is None:
                 miss = c
                 break
@@ -833,7 +845,7 @@ class TransformBuffer:
                 if miss is not None:
                     raise self._miss(miss, t, target, source)
                 raise self._connectivity(target, source)
-            item = getattr(c, gather)(t)
+            item = c.link if gather is None else gather[c.__class__](c, t)
             if item is None:
                 raise self._miss(c, t, target, source)
             push(item)
@@ -853,7 +865,7 @@ class TransformBuffer:
 
         The latest-time finaliser: the oldest of the newest stamps the walk gathered.
         """
-        up, k, down = self._walk(target, source, 0, 'link_at')
+        up, k, down = self._walk(target, source, 0, None)
         m = None
         for _, s in (up if k == len(up) else up[:k]):
             if s is not None and (m is None or s < m):
@@ -867,7 +879,7 @@ class TransformBuffer:
                       times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Look the path by the newest parents up at all ``times`` (the batch accumulator)."""
         n = times.shape[0]
-        up, k, down = self._walk(target, source, 0, 'path_at')
+        up, k, down = self._walk(target, source, 0, _PATH_AT)
         fallback = np.zeros(n, dtype=bool)
         src_q = np.zeros((n, 4))
         src_q[:, 0] = 1.0
@@ -888,7 +900,7 @@ class TransformBuffer:
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
             t = int(times[j])
-            pose = _compose_path(*self._walk(target, source, t, 'at'))
+            pose = _compose_path(*self._walk(target, source, t, _AT))
             out_q[j] = pose[:4]
             out_t[j] = pose[4:]
         return out_q, out_t

@@ -6,11 +6,11 @@ can be re-parented over time. Stamps are integer nanoseconds. Samples are kept a
 
 The buffer uses a cache only through this interface (both classes have it):
 ``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``link``
-(read only: newest parent and stamp, None for a static link), ``len()``, ``latest()``,
-``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``, ``latest_dynamic_stamp()``,
-``rejects()``, ``prune()``, ``insert()``, ``parent_at()``, ``miss()``, ``at_many()``
-(vectorised) and the walk's gatherers ``at()``, ``sample_at()``, ``link_at()``, ``path_at()``
-(each ``(t) -> (parent, datum)``, None without data at ``t``).
+(read only: newest parent and newest stamp, None as the stamp of a static link), ``len()``,
+``latest()``, ``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``, ``rejects()``,
+``prune()``, ``insert()``, ``miss()``, ``at_many()`` (vectorised) and the walk's gatherers
+``at()``, ``sample_at()``, ``path_at()`` (each ``(t) -> (parent, datum)``, None without data
+at ``t``).
 """
 
 from bisect import bisect_left
@@ -67,10 +67,6 @@ class DynamicCache:
 
     def latest_stamp(self) -> int:
         """Return the newest stamp (ns)."""
-        return self.stamps[-1]
-
-    def latest_dynamic_stamp(self) -> int | None:
-        """Return the newest stamp (ns): the latest time this link holds data for."""
         return self.stamps[-1]
 
     def oldest_stamp(self) -> int:
@@ -200,10 +196,6 @@ class DynamicCache:
         return self.entries[i - 1]
 
 
-    def link_at(self, t: int) -> tuple:
-        """Return :attr:`link` whatever ``t``: the latest-common-time walk's gatherer."""
-        return self.link
-
     def path_at(self, t: int) -> tuple:
         """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
         return self.link[0], self
@@ -310,10 +302,6 @@ class StaticCache:
         """Return the stamp the sample was published with (ns)."""
         return self.stamps[-1]
 
-    def latest_dynamic_stamp(self) -> None:
-        """Return None: a static link holds at every time, it bounds no common time."""
-        return None
-
     def oldest_stamp(self) -> int:
         """Return the stamp the sample was published with (ns)."""
         return self.stamps[-1]
@@ -351,10 +339,6 @@ class StaticCache:
         """Return the sample, whatever the time."""
         return self._entry
 
-
-    def link_at(self, t: int) -> tuple:
-        """Return :attr:`link` whatever ``t``: the latest-common-time walk's gatherer."""
-        return self.link
 
     def path_at(self, t: int) -> tuple:
         """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
