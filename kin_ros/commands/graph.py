@@ -118,7 +118,8 @@ class CliNode:
         That is at least ``--spin-time`` (and ``MIN_DISCOVERY``) from start-up, and until
         another node has been seen and the graph has not changed for ``SETTLE_TIME``, or for
         as long as that first other node took to appear if longer (a loaded machine discovers
-        slowly); at most ``limit`` seconds after the minimum (an empty graph waits it all).
+        slowly), and every node seen shows its endpoints; at most ``limit`` seconds after the
+        minimum (an empty graph waits it all).
         """
         wait = max(self.spin_time, MIN_DISCOVERY)
         deadline = self._started + wait + limit
@@ -129,7 +130,7 @@ class CliNode:
             now_t = time.monotonic()
             if first_seen is not None and now_t - self._started >= wait:
                 quiet = min(2.0, max(SETTLE_TIME, first_seen))
-                if now_t - stable_since >= quiet:
+                if now_t - stable_since >= quiet and self._endpoints_known():
                     return
             self.spin_for(0.05)
             now = self._snapshot()
@@ -137,6 +138,25 @@ class CliNode:
                 last, stable_since = now, time.monotonic()
                 if first_seen is None and len(now[0]) > 1:
                     first_seen = stable_since - self._started
+
+    def _endpoints_known(self) -> bool:
+        """Whether every other node's endpoints have been discovered too.
+
+        A node's name arrives before its publishers and subscriptions (separate discovery
+        traffic); every rclpy node publishes ``/parameter_events``, so a node that shows no
+        publisher yet is one whose endpoints are still on their way.
+        """
+        n = self.node
+        own = (n.get_name(), n.get_namespace())
+        for name, namespace in n.get_node_names_and_namespaces():
+            if (name, namespace) == own:
+                continue
+            try:
+                if not n.get_publisher_names_and_types_by_node(name, namespace):
+                    return False
+            except Exception:  # noqa: BLE001 - the node left between the two calls
+                continue
+        return True
 
     def _settle_more(self, extra: float = 2.0) -> None:
         """Settle, with at least ``extra`` seconds more from now for the rest of the graph."""
