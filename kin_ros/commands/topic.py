@@ -91,6 +91,8 @@ def _cmd_info(ns: argparse.Namespace) -> int:
     with CliNode(ns) as cli:
         name, types = cli.require_topic(ns.topic_name)
         cli.settle(limit=1.0)   # let every endpoint of the topic be discovered
+        if ns.verbose:   # an endpoint can arrive before its node's name: wait for the names
+            cli.wait_for(lambda: _node_names_known(cli.node, name), 3.0)
         end = '\n\n' if ns.verbose else '\n'
         _out(f'Type: {types[0] if len(types) == 1 else types}{end}')
         _out(f'Publisher count: {cli.node.count_publishers(name)}{end}')
@@ -102,6 +104,12 @@ def _cmd_info(ns: argparse.Namespace) -> int:
             for info in cli.node.get_subscriptions_info_by_topic(name):
                 _out(f'{info}{end}')
     return 0
+
+
+def _node_names_known(node: Any, topic: str) -> bool:
+    """Whether every endpoint of ``topic`` has its node's name (rmw says unknown before)."""
+    infos = node.get_publishers_info_by_topic(topic) + node.get_subscriptions_info_by_topic(topic)
+    return all(info.node_name != '_NODE_NAME_UNKNOWN_' for info in infos)
 
 
 # --- echo --------------------------------------------------------------------------------------
