@@ -12,7 +12,10 @@ with statistics, chunk indexes and summary offsets.
 
 Crash safety: ``maybe_flush`` closes the open chunk once it is ``flush_interval`` seconds old (the
 recorder calls it from a timer), so a SIGKILL loses at most about that much; ``close`` finishes
-every file and writes ``metadata.yaml``.
+every file and writes ``metadata.yaml``. An exception out of the MCAP writer in the middle of a
+call (a full disk, ``KeyboardInterrupt`` inside a chunk being closed) leaves its state half
+changed: the file is then ``damaged`` and left as a crash leaves it, ending at its last complete
+record, instead of being finished with a chunk that its own index contradicts.
 """
 
 from __future__ import annotations
@@ -119,6 +122,8 @@ class BagWriter:
         self._unflushed = 0
         self._last_flush = time.monotonic()
         self._closed = False
+        #: An exception interrupted the MCAP writer: the file was closed as it stood.
+        self.damaged = False
         self._open_file(first)
 
     # -- topics ----------------------------------------------------------------------------
@@ -148,6 +153,8 @@ class BagWriter:
                 'offered_qos_profiles': dump_qos_profiles(profiles),
                 'topic_type_hash': type_hash or '',
             }
+            if self._closed:
+                raise BagError('the recording is closed', self.path)
             channel = _Channel(
                 topic=topic, schema_name=schema_name or type_name,
                 schema_encoding=schema_encoding or 'ros2msg', schema_data=schema_data,
@@ -155,7 +162,11 @@ class BagWriter:
                 type_hash=type_hash or meta.get('topic_type_hash', ''),
                 stats=TopicStats(topic, schema_name or type_name))
             self._channels[topic] = channel
-            self._register(channel)
+            try:
+                self._register(channel)
+            except BaseException:
+                self._abandon()
+                raise
             return topic
 
     def _register(self, channel: _Channel) -> None:
@@ -186,13 +197,17 @@ class BagWriter:
                 return
             channel = self._channels[topic]
             current = self._files[-1]
-            if (self.max_bag_duration_ns or self.max_bag_size) and self._needs_split(
-                    current, log_time_ns):
-                self._split()
-                current = self._files[-1]
-            self._writer.add_message(channel.mcap_id, log_time_ns, data,
-                                     log_time_ns if publish_time_ns is None else publish_time_ns,
-                                     sequence)
+            try:
+                if (self.max_bag_duration_ns or self.max_bag_size) and self._needs_split(
+                        current, log_time_ns):
+                    self._split()
+                    current = self._files[-1]
+                self._writer.add_message(
+                    channel.mcap_id, log_time_ns, data,
+                    log_time_ns if publish_time_ns is None else publish_time_ns, sequence)
+            except BaseException:
+                self._abandon()
+                raise
             if current.messages == 0:
                 current.start_ns = current.end_ns = log_time_ns
             elif log_time_ns < current.start_ns:
@@ -234,9 +249,34 @@ class BagWriter:
                 self._flush(time.monotonic())
 
     def _flush(self, now: float) -> None:
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except BaseException:
+            self._abandon()
+            raise
         self._unflushed = 0
         self._last_flush = now
+
+    def _abandon(self) -> None:
+        """Close the current file as it stands, after the MCAP writer was interrupted.
+
+        What reached the stream are complete records (the writer hands over whole records);
+        the record being built, perhaps a chunk whose data is already taken while its message
+        index is not, is dropped. No ``metadata.yaml`` is written: ``kin_ros bag recover``
+        rebuilds a complete recording from the file.
+        """
+        self.damaged = True
+        self._closed = True
+        try:
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        except OSError:
+            pass
+        finally:
+            try:
+                self._stream.close()
+            except OSError:
+                pass
 
     # -- files -----------------------------------------------------------------------------
     def _open_file(self, path: Path) -> None:
@@ -308,7 +348,11 @@ class BagWriter:
         with self._lock:
             if self._closed:
                 return
-            self._finish_file()
+            try:
+                self._finish_file()
+            except BaseException:
+                self._abandon()
+                raise
             self._closed = True
             self._write_metadata_yaml()
 

@@ -250,12 +250,12 @@ def _start(config: RecordConfig) -> Spin:
             sys.stderr.write('\n')
         print(f'mcap_record: wrote {", ".join(str(p) for p in writer.files)}: '
               + node.status_line(), file=sys.stderr, flush=True)
-        if failure is None:
+        if failure is None and not writer.damaged:
             return 0
-        print(f'mcap_record: cannot write {writer.files[-1]}: '
-              f'{getattr(failure, "strerror", None) or failure}: recording stopped; the file '
-              'holds every message up to its last complete chunk (`kin_ros bag recover` makes '
-              'it a complete recording)', file=sys.stderr, flush=True)
+        reason = getattr(failure, 'strerror', None) or failure or 'interrupted inside a write'
+        print(f'mcap_record: cannot write {writer.files[-1]}: {reason}: recording stopped; '
+              'the file holds every message up to its last complete chunk (`kin_ros bag '
+              'recover` makes it a complete recording)', file=sys.stderr, flush=True)
         return 1
     return Spin([node], threads=1, after_step=node.drain, on_exit=finish, catch=(OSError,))
 

@@ -12,7 +12,10 @@ the command line without the program name; None reads ``sys.argv``) and returns
 3. initialises rclpy with SIGINT and SIGTERM raising ``KeyboardInterrupt`` (rclpy's own
    handler shuts the context down under a running multithreaded executor, which then fails
    while it builds its next wait set, and main-thread publishers fail with "context is
-   invalid");
+   invalid"). While the executor spins in the main thread, and while ``Spin.on_exit`` runs,
+   the signal is only noted and spinning ends after the step that is running: a callback is
+   never cut in the middle (an exception raised inside a writer's half-done chunk would
+   leave the recording with a chunk that its own index contradicts);
 4. builds the nodes with ``start(options)``: a ``Node``, a list of them, or a ``Spin`` that
    also says how to spin them;
 5. spins until Ctrl-C, SIGTERM, an external shutdown, ``Spin.until()``, or the end of
@@ -28,13 +31,14 @@ otherwise what ``Spin.foreground`` or ``Spin.on_exit`` returns.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import os
 import signal
 import sys
 import tempfile
 import threading
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -58,7 +62,8 @@ from kin_ros.arguments import (
 from kin_ros.ros.rclpy_internals import RCLError, UnknownROSArgsError, stop_executor_threads
 
 __all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending', 'Spin',
-           'UsageError', 'init_ros', 'run', 'run_node', 'spin_nodes', 'split_ros_args']
+           'UsageError', 'init_ros', 'interrupt_pending', 'interrupts_deferred', 'run', 'run_node',
+           'spin_nodes', 'split_ros_args']
 
 #: Seconds between two wake-ups of a spin loop: Python runs signal handlers only between
 #: bytecodes, and a node without timers would otherwise sleep in the wait set through Ctrl-C.
@@ -99,8 +104,37 @@ class Spin:
     wake: float = WAKE_S
 
 
+class _Interrupts:
+    """Ctrl-C and SIGTERM: raised at once, or only noted while ``deferred`` is above 0."""
+
+    deferred = 0
+    pending = False
+
+
 def _interrupt(signum: int, frame: Any) -> None:
+    if _Interrupts.deferred:
+        _Interrupts.pending = True
+        return
     raise KeyboardInterrupt
+
+
+@contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Note Ctrl-C and SIGTERM inside instead of raising them (``interrupt_pending()``).
+
+    Leaving does not raise: the caller checks ``interrupt_pending()`` at a point where
+    stopping is safe. Nested uses are fine.
+    """
+    _Interrupts.deferred += 1
+    try:
+        yield
+    finally:
+        _Interrupts.deferred -= 1
+
+
+def interrupt_pending() -> bool:
+    """Return True once Ctrl-C or SIGTERM arrived while interrupts were deferred."""
+    return _Interrupts.pending
 
 
 def init_ros(args: Sequence[str] | None = None) -> None:
@@ -158,6 +192,8 @@ def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
         executor.spin_once(timeout_sec=wake)
         if after_step is not None:
             after_step()
+        if _Interrupts.pending:
+            raise KeyboardInterrupt
         if until is not None and until():
             return
 
@@ -174,8 +210,14 @@ def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
     executor = _new_executor(threads)
     for node in nodes:
         executor.add_node(node)
+    in_main_thread = threading.current_thread() is threading.main_thread()
     try:
-        _spin_loop(executor, until, after_step, wake)
+        if in_main_thread:
+            # Callbacks run in this thread: Ctrl-C ends the loop between two steps.
+            with interrupts_deferred():
+                _spin_loop(executor, until, after_step, wake)
+        else:
+            _spin_loop(executor, until, after_step, wake)
         return not executor.context.ok()
     except (KeyboardInterrupt, ExternalShutdownException):
         return True
@@ -295,7 +337,8 @@ def _spin_and_finish(spin: Spin) -> int | None:
     except spin.catch as err:  # noqa: B030 - a tuple of exception classes
         ending = Ending(interrupted=False, error=err)
     if spin.on_exit is not None:
-        result = spin.on_exit(ending)
+        with interrupts_deferred():   # a second Ctrl-C does not cut the finishing short
+            result = spin.on_exit(ending)
         if result is not None:
             status = result
     return status

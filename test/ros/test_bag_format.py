@@ -4,11 +4,16 @@ import io
 import json
 from pathlib import Path
 import sys
+import time
 
 from geometry_msgs.msg import TransformStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mcap import writer as mcap_writer
+from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, SeekingReader, make_reader
+from mcap.records import Chunk, MessageIndex
+from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
@@ -24,8 +29,9 @@ from rclpy.qos import (
 )
 from rclpy.serialization import serialize_message
 import yaml
+import zstandard
 
-from kin_ros.bag import BagWriter, read_messages, summary
+from kin_ros.bag import BagWarning, BagWriter, read_messages, summary
 from kin_ros.bag.export_tf2 import encode_tf_message
 from kin_ros.bag.qos_yaml import (
     dump_qos_profiles,
@@ -34,6 +40,7 @@ from kin_ros.bag.qos_yaml import (
     qos_to_dict,
     replay_profile,
 )
+from kin_ros.bag.recover import recover
 from kin_ros.bag.writer import LIBRARY
 from kin_ros.interfaces.definitions import (
     compute_type_hash,
@@ -331,3 +338,92 @@ def test_written_messages_read_back_in_log_time_order(tmp_path_factory, times, c
     for topic in ('/a', '/b', '/c'):
         n = sum(1 for x, _ in times if x == topic)
         assert (s.topics[topic].count if topic in s.topics else 0) == n
+
+
+def _index_disagreements(path) -> tuple[int, list[str]]:
+    """Scan a file with the mcap library: (messages in its chunks, index entries that disagree).
+
+    An entry disagrees when its offset falls outside its chunk's data or the record there is
+    not a message of that channel and log time.
+    """
+    problems, messages, raw = [], 0, b''
+    with open(path, 'rb') as stream:
+        records = StreamReader(stream, emit_chunks=True).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                break
+            except Exception:   # noqa: BLE001 - the file ends without a footer
+                break
+            if isinstance(record, Chunk):
+                raw = (zstandard.ZstdDecompressor().decompress(
+                    record.data, max_output_size=record.uncompressed_size)
+                    if record.compression == 'zstd' else record.data)
+                messages += sum(isinstance(item, McapMessage) for item in _chunk_records(raw))
+            elif isinstance(record, MessageIndex):
+                for log_time, offset in record.records:
+                    item = next(_chunk_records(raw[offset:]), None) if offset < len(
+                        raw) else None
+                    if not isinstance(item, McapMessage) or (
+                            item.log_time, item.channel_id) != (log_time, record.channel_id):
+                        problems.append(f'channel {record.channel_id} @ {log_time}: offset '
+                                        f'{offset} of a chunk of {len(raw)} bytes')
+    return messages, problems
+
+
+def _chunk_records(raw: bytes):
+    """Yield the records in a chunk's data (the mcap library's reader, to the data's end)."""
+    records = StreamReader(io.BytesIO(raw), skip_magic=True).records
+    while True:
+        try:
+            yield next(records)
+        except (StopIteration, EndOfFile):
+            return
+
+
+@pytest.mark.parametrize('where', ['flush', 'chunk_full', 'close'])
+def test_a_write_interrupted_inside_a_chunk_leaves_no_index_that_contradicts_it(
+        tmp_path, monkeypatch, where):
+    # KeyboardInterrupt (or a full disk) inside the MCAP writer's chunk close: the chunk's data
+    # is already taken while its message index is not. Finishing such a file used to write an
+    # empty chunk with a full index (Foxglove: "Message offset beyond chunk bounds").
+    path = tmp_path / 'cut.mcap'
+    writer = BagWriter(path, chunk_size=4096 if where == 'chunk_full' else 1 << 20)
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry', [qos_to_dict(QoSProfile(depth=10))])
+    data = [serialize_message(_odometry(i)) for i in range(60)]
+    for i in range(20):
+        writer.write('/odom', data[i], 10**9 + i * 10**7)
+    writer.flush()   # 20 messages in one complete chunk
+    compress = mcap_writer.zstandard.compress
+
+    def interrupted(chunk_data):
+        monkeypatch.setattr(mcap_writer.zstandard, 'compress', compress)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        monkeypatch.setattr(mcap_writer.zstandard, 'compress', interrupted)
+        for i in range(20, 60):
+            writer.write('/odom', data[i], 10**9 + i * 10**7)
+        if where == 'flush':
+            writer.maybe_flush(now=time.monotonic() + 10.0)
+        elif where == 'close':
+            writer.close()
+    assert writer.damaged
+    writer.close()   # what a `with` block or the recorder's exit does next: nothing more
+    writer.write('/odom', data[0], 2 * 10**9)   # ignored: the file is closed
+    messages, problems = _index_disagreements(path)
+    assert problems == [] and messages == 20, problems[:3]
+    with pytest.warns(BagWarning, match='truncated'):
+        got = [log_time for _, _, log_time in read_messages(path, raw=True)]
+    assert got == [10**9 + i * 10**7 for i in range(20)]
+    recover(path, tmp_path / 'fixed.mcap')
+    assert summary(tmp_path / 'fixed.mcap').message_count == 20
+
+
+def test_finished_recordings_have_indexes_that_agree_with_their_chunks(tmp_path):
+    for name, kw in (('one', {}), ('small', {'chunk_size': 2048})):
+        _write_bag(tmp_path / name, n=300, **kw)
+        for file in sorted((tmp_path / name).glob('*.mcap')):
+            messages, problems = _index_disagreements(file)
+            assert problems == [] and messages == 301, (file, problems[:3])

@@ -8,6 +8,8 @@ import ast
 from pathlib import Path
 import signal
 import subprocess
+import sys
+import time
 
 from nav_msgs.msg import Odometry
 import pytest
@@ -166,3 +168,54 @@ def test_every_console_script_exits_cleanly_on_sigint_after_start(spawn, probe, 
         assert farewell in out, out
     if name == 'view_frames':  # Ctrl-C ends the listening early; the files are still written
         assert all((tmp_path / f'frames{ext}').is_file() for ext in ('.yaml', '.gv', '.png'))
+
+
+#: A node whose timer callback runs for 1.5 s in small steps (printing ``begin``/``end``), run by
+#: ``runtime.run`` with an on_exit that prints how spinning ended.
+LONG_CALLBACK = """
+import sys, time
+from rclpy.node import Node
+from kin_ros.ros.runtime import Spin, run
+
+
+def start(_options):
+    node = Node('long_callback')
+
+    def callback():
+        print('begin', flush=True)
+        deadline = time.monotonic() + 1.5
+        while time.monotonic() < deadline:
+            sum(range(1000))   # many bytecodes: a raised Ctrl-C would land in here
+        print('end', flush=True)
+
+    node.create_timer(0.05, callback)
+
+    def on_exit(ending):
+        print(f'on_exit interrupted={ending.interrupted}', flush=True)
+        return 0
+    return Spin([node], threads=1, on_exit=on_exit)
+
+
+raise SystemExit(run('long_callback', sys.argv[1:], start))
+"""
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_ends_spinning_between_callbacks_never_inside_one(spawn, tmp_path, sig):
+    # A Ctrl-C raised inside a callback leaves whatever it was changing half done (the
+    # recorder's chunk being closed: the file's index then contradicted its chunk).
+    script = tmp_path / 'long_callback.py'
+    script.write_text(LONG_CALLBACK)
+    proc = spawn([sys.executable, script])
+    assert wait_for(lambda: 'begin' in spawn.output(proc) or proc.poll() is not None,
+                    timeout=30), spawn.output(proc)
+    began = time.monotonic()
+    assert spawn.stop(proc, sig, timeout=30) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    lines = [line for line in out.splitlines() if line in ('begin', 'end') or
+             line.startswith('on_exit')]
+    # Every callback that began also ended, and only then did the program finish.
+    assert lines.count('begin') == lines.count('end') >= 1, out
+    assert lines[-1] == 'on_exit interrupted=True' and lines[-2] == 'end', out
+    assert 'Traceback' not in out, out
+    assert time.monotonic() - began < 10, out
