@@ -89,7 +89,9 @@ class AckermannSim(VehicleSim):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Run ``ackermann_sim`` (exit status 2 on invalid parameters)."""
-    return run_node(AckermannSim, args, 'ackermann_sim')
+    # One thread: the step polls cmd_vel itself, and a thread pool's hand-off between the
+    # timer and its callback is what made the period jitter (bench/sims.py).
+    return run_node(AckermannSim, args, 'ackermann_sim', threads=1)
 
 
 if __name__ == '__main__':

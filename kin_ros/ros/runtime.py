@@ -345,6 +345,9 @@ def _spin_and_finish(spin: Spin) -> int | None:
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
-             name: str = 'node') -> int:
-    """Run the single node ``factory()`` that takes no own arguments (see ``run``)."""
-    return run(name, args, lambda _options: factory())
+             name: str = 'node', threads: int = 2) -> int:
+    """Run the single node ``factory()`` that takes no own arguments (see ``run``).
+
+    ``threads``: executor threads (1: a ``SingleThreadedExecutor`` in the main thread).
+    """
+    return run(name, args, lambda _options: Spin([factory()], threads=threads))
