@@ -5,7 +5,7 @@ nanoseconds, and answers ``lookup_transform(target, source, time_ns)`` with ``T_
 (interpolated between samples, tf2's errors outside them). See ``docs/tree.md``.
 """
 
-from kin_ros.tree.buffer import MAX_GRAPH_DEPTH, QUATERNION_NORM_TOLERANCE, TransformBuffer
+from kin_ros.tree.buffer import QUATERNION_NORM_TOLERANCE, TransformBuffer
 from kin_ros.tree.exceptions import (
     BackwardExtrapolationException,
     ConnectivityException,
@@ -21,6 +21,7 @@ from kin_ros.tree.introspection import FrameInfo
 from kin_ros.tree.rejection import Rejection, RejectionCode
 from kin_ros.tree.stamped import LookupResult, StampedTransform
 from kin_ros.tree.waiting import Waiter
+from kin_ros.tree.walk import MAX_GRAPH_DEPTH
 
 __all__ = [
     'BackwardExtrapolationException', 'ConnectivityException', 'ExtrapolationException',

@@ -28,17 +28,11 @@ from kin_ros.tree.exceptions import (
     TransformException,
 )
 from kin_ros.tree.introspection import FrameInfo
-from kin_ros.tree.pose_tuple import (
-    IDENTITY,
-    PoseTuple,
-    compose,
-    inverse_compose,
-    rotation_matrix,
-    tf2_sign,
-)
+from kin_ros.tree.pose_tuple import IDENTITY, PoseTuple, compose, rotation_matrix, tf2_sign
 from kin_ros.tree.rejection import Rejection, RejectionCode
 from kin_ros.tree.stamped import LookupResult
 from kin_ros.tree.waiting import DEADLINES, Waiter
+from kin_ros.tree.walk import CACHES, LATEST, LATEST_OR_NONE, PATH, POSE, build
 
 _log = logging.getLogger('kin_ros.tree')
 
@@ -50,8 +44,6 @@ QUATERNION_NORM_TOLERANCE = 1e-2
 #: A blocking wait whose thread is the only one that could deliver transforms (see
 #: :meth:`TransformBuffer.add_feeder`) calls the feeders this often, seconds.
 FEED_PERIOD_S = 0.005
-#: Longest walk from a frame to its root before the tree is declared to contain a loop.
-MAX_GRAPH_DEPTH = 1000
 #: A stamp further than this ahead of the wall clock is refused (``TF_FUTURE_DATA``): it can
 #: only be garbage (a corrupted header), and accepted it would make every later good sample
 #: of its frame "old data". A year leaves room for simulators running faster than real time.
@@ -97,35 +89,6 @@ def _time_arg(t: object, fn: str) -> int:
 
 def _suffix(source: str, target: str) -> str:
     return f', when looking up transform from frame [{source}] to frame [{target}]'
-
-
-_NO_ITEMS: list = []  # the walk's ``down`` when the target is on the source's path
-
-
-def _gatherer(name: str) -> dict:
-    """Map each cache class to its method ``name`` (a plain function: the cheapest call)."""
-    return {cls: getattr(cls, name) for cls in (DynamicCache, StaticCache)}
-
-
-_AT = _gatherer('at')
-_SAMPLE_AT = _gatherer('sample_at')
-_PATH_AT = _gatherer('path_at')
-
-
-def _compose_path(up: list, k: int, down: list) -> PoseTuple:
-    """Finalise a pose walk: ``T_common_target⁻¹ * T_common_source`` with tf2's sign."""
-    if k == 0:
-        src = IDENTITY
-    else:
-        src = up[0][1]
-        for i in range(1, k):
-            src = compose(up[i][1], src)
-    if not down:
-        return tf2_sign(src)
-    acc = down[0][1]
-    for i in range(1, len(down)):
-        acc = compose(down[i][1], acc)
-    return tf2_sign(inverse_compose(acc, src))
 
 
 class TransformBuffer:
@@ -266,8 +229,12 @@ class TransformBuffer:
                         f'authority "{authority}" because its stamp {format_stamp(stamp_ns)} is '
                         f'more than {self.max_future_ns / 86400e9:g} days ahead of the wall '
                         f'clock ({format_stamp(time.time_ns())})', child)
-            qw, qx, qy, qz = float(qw), float(qx), float(qy), float(qz)
-            tx, ty, tz = float(tx), float(ty), float(tz)
+            if (qw.__class__ is not float or qx.__class__ is not float
+                    or qy.__class__ is not float or qz.__class__ is not float
+                    or tx.__class__ is not float or ty.__class__ is not float
+                    or tz.__class__ is not float):  # floats as they come are kept (7 calls saved)
+                qw, qx, qy, qz = float(qw), float(qx), float(qy), float(qz)
+                tx, ty, tz = float(tx), float(ty), float(tz)
         except (TypeError, ValueError, OverflowError) as exc:
             return self._reject(
                 RejectionCode.BAD_INPUT,
@@ -299,37 +266,44 @@ class TransformBuffer:
         with self._lock:
             caches = self._caches
             cache = caches.get(child)
-            fresh = cache is None
-            if fresh:
-                cache = StaticCache() if static else DynamicCache(self.cache_time_ns)
-            elif not static and (pruned := cache.prune()):
-                self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
-            if cache.static is not static:
-                kind, was = ('static', 'dynamic') if static else ('dynamic', 'static')
-                refused = (
-                    RejectionCode.KIND_SWITCH,
-                    f'TF_KIND_SWITCH: Ignoring {kind} transform for child_frame_id "{child}" '
-                    f'from authority "{authority}" because "{child}" is already a {was} frame '
-                    f'(from authority "{cache.authority}"); a frame is either static or dynamic')
-            elif not fresh and (why := cache.rejects(stamp_ns)) is not None:
-                refused = (
-                    RejectionCode.OLD_DATA,
-                    f'TF_OLD_DATA ignoring data from the past for frame {child} at time '
-                    f'{format_stamp(stamp_ns)} according to authority {authority}: {why}')
-            elif (new_parent := parent not in cache.parents) and self._is_ancestor(child, parent):
-                refused = (
-                    RejectionCode.CYCLE,
-                    f'TF_CYCLE: Ignoring transform from authority "{authority}" with frame_id '
-                    f'"{parent}" and child_frame_id "{child}" because "{child}" is already an '
-                    f'ancestor of "{parent}": the transform would close a cycle')
-            else:
-                lost = cache.insert(stamp_ns, entry)
+            if cache is not None and cache.static is static and parent in cache.parents:
+                # The usual insert, a link the tree already has: no cycle can close. One call
+                # prunes, checks the window and inserts.
+                lost = cache.add(stamp_ns, entry)
+                if lost is None:
+                    if pruned := cache.prune():
+                        self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
+                    refused = self._old_data(cache, child, stamp_ns, authority)
+            else:  # a new frame, a new parent of a frame, or the wrong kind
+                fresh = cache is None
                 if fresh:
-                    caches[child] = cache
-                cache.authority = authority
-                if new_parent:
+                    cache = StaticCache() if static else DynamicCache(self.cache_time_ns)
+                elif not static and (pruned := cache.prune()):
+                    self._drop_refs(pruned)
+                if cache.static is not static:
+                    kind, was = ('static', 'dynamic') if static else ('dynamic', 'static')
+                    refused = (
+                        RejectionCode.KIND_SWITCH,
+                        f'TF_KIND_SWITCH: Ignoring {kind} transform for child_frame_id '
+                        f'"{child}" from authority "{authority}" because "{child}" is already '
+                        f'a {was} frame (from authority "{cache.authority}"); a frame is either '
+                        f'static or dynamic')
+                elif not fresh and cache.rejects(stamp_ns) is not None:
+                    refused = self._old_data(cache, child, stamp_ns, authority)
+                elif self._is_ancestor(child, parent):
+                    refused = (
+                        RejectionCode.CYCLE,
+                        f'TF_CYCLE: Ignoring transform from authority "{authority}" with '
+                        f'frame_id "{parent}" and child_frame_id "{child}" because "{child}" is '
+                        f'already an ancestor of "{parent}": the transform would close a cycle')
+                else:
+                    lost = cache.insert(stamp_ns, entry)
+                    if fresh:
+                        caches[child] = cache
                     refs = self._parent_refs
                     refs[parent] = refs.get(parent, 0) + 1
+            if refused is None:
+                cache.authority = authority
                 if lost:
                     self._drop_refs(lost)
                 self._changes += 1
@@ -342,6 +316,14 @@ class TransformBuffer:
         if self._async:
             self._poll_waiters()
         return None
+
+    @staticmethod
+    def _old_data(cache: DynamicCache, child: str, stamp_ns: int,
+                  authority: str) -> tuple[RejectionCode, str]:
+        return (RejectionCode.OLD_DATA,
+                f'TF_OLD_DATA ignoring data from the past for frame {child} at time '
+                f'{format_stamp(stamp_ns)} according to authority {authority}: '
+                f'{cache.rejects(stamp_ns)}')
 
     def reject(self, code: RejectionCode, frame: str, text: str) -> Rejection:
         """Refuse an insert decided outside the buffer (e.g. an adapter given no message).
@@ -476,11 +458,10 @@ class TransformBuffer:
             time_ns = _time_arg(time_ns, 'lookup_transform')
         with self._lock:
             if target == source:  # tf2: a frame to itself is identity, known or not
-                pose, t = IDENTITY, time_ns or self._latest_stamp(target)
-            else:
-                self._require('lookupTransform', target, source)
-                t = time_ns or self._latest_common_time(target, source)
-                pose = _compose_path(*self._walk(target, source, t, _AT))
+                return LookupResult._from_pose(
+                    IDENTITY, time_ns or self._latest_stamp(target), target, source)
+            t = time_ns or self._walk_latest(target, source, 0, 'lookupTransform')
+            pose = self._walk_pose(target, source, t, 'lookupTransform')
         return LookupResult._from_pose(pose, t, target, source)
 
     def lookup_transform_full(self, target: str, target_time_ns: int, source: str,
@@ -507,8 +488,8 @@ class TransformBuffer:
         """Return ``(T_target_source, time used)`` of known frames (0: latest common time)."""
         if target == source:
             return IDENTITY, time_ns or self._latest_stamp(target)
-        t = time_ns or self._latest_common_time(target, source)
-        return _compose_path(*self._walk(target, source, t, _AT)), t
+        t = time_ns or self._walk_latest(target, source, 0, 'lookupTransform')
+        return self._walk_pose(target, source, t, 'lookupTransform'), t
 
     def can_transform(self, target: str, source: str, time_ns: int = 0, *,
                       return_reason: bool = False) -> bool | tuple[bool, str]:
@@ -537,13 +518,9 @@ class TransformBuffer:
         if target == source:
             return True
         with self._lock:
-            try:
-                self._require('canTransform', target, source)
-                t = time_ns or self._latest_common_time(target, source)
-                self._walk(target, source, t, _SAMPLE_AT)
-            except TransformException:
-                return False
-            return True
+            # Both walks answer False/None where a lookup raises: no error message is built.
+            t = time_ns or self._walk_latest_or_none(target, source, 0, 'canTransform')
+            return t is not None and self._walk_path(target, source, t, 'canTransform')
 
     def can_transform_full(self, target: str, target_time_ns: int, source: str,
                            source_time_ns: int, fixed: str, *,
@@ -701,14 +678,14 @@ class TransformBuffer:
         target = _frame_arg(target, 'getLatestCommonTime', 'target_frame')
         source = _frame_arg(source, 'getLatestCommonTime', 'source_frame')
         with self._lock:
-            self._require('getLatestCommonTime', target, source)
             if target == source:
+                self._require('getLatestCommonTime', target, source)
                 return self._latest_stamp(target)
-            return self._latest_common_time(target, source)
+            return self._walk_latest(target, source, 0, 'getLatestCommonTime')
 
     def _raise_if_expired(self, target: str, source: str, time_ns: int) -> None:
         try:
-            latest = self._latest_common_time(target, source)
+            latest = self._walk_latest(target, source, 0, 'lookupTransform')
         except TransformException:
             return
         if latest and time_ns + self.cache_time_ns < latest:
@@ -752,9 +729,9 @@ class TransformBuffer:
                 q = np.zeros((n, 4))
                 q[:, 0] = 1.0
                 return q, np.zeros((n, 3))
-            self._require('lookupTransform', target, source)
             if n and not times.all():
-                times = np.where(times == 0, self._latest_common_time(target, source), times)
+                latest = self._walk_latest(target, source, 0, 'lookupTransform')
+                times = np.where(times == 0, latest, times)
             return self._resolve_many(target, source, times)
 
     # ------------------------------------------------------------------ the walk
@@ -788,108 +765,52 @@ class TransformBuffer:
         return LookupException(
             'The tf tree is invalid because it contains a loop.\n' + self._frames_as_string())
 
-    def _walk(self, target: str, source: str, t: int,
-              gather: dict | None) -> tuple[list, int, list]:
-        """Walk from ``source`` and ``target`` up to their lowest common frame (tf2's walk).
+    # The one walk (kin_ros.tree.walk), built with each query's accumulator. Each takes
+    # (target, source, t, fn): two different frames, the time in ns (0: all static, for the
+    # latest time any), the tf2 function its errors name.
+    #: ``T_target_source`` at ``t`` (tf2's sign); raises tf2's errors.
+    _walk_pose = build(POSE)
+    #: The latest common time of the path (0: all static); raises tf2's errors.
+    _walk_latest = build(LATEST)
+    #: As :attr:`_walk_latest`, None where it raises.
+    _walk_latest_or_none = build(LATEST_OR_NONE)
+    #: Whether every link of the path holds data at ``t``: :meth:`can_transform`.
+    _walk_path = build(PATH)
+    #: ``(up, down)``: the caches of the path by the newest parents (the vectorised lookup).
+    _walk_caches = build(CACHES)
 
-        tf2's ``BufferCore::walkToTopParent``, the one walk of every query: a gatherer (one of
-        the cache methods below, ``gather`` maps each cache class to its function; None reads
-        ``cache.link``, a call saved) is called with ``t`` on each link's cache; it returns a
-        tuple whose
-        first item is the link's parent (the rest is the accumulator's datum), or None where
-        the link has no data at ``t``. The walk first climbs from the source, then from the
-        target until it meets a frame of the source's path. Returns ``(up, k, down)``: the
-        items gathered from the source (the first ``k`` lead to the common frame) and those
-        from the target, in walk order. The gatherers and the finalisers that turn the items
-        into the answer:
+    def _walk_error(self, fn: str, target: str, source: str, t: int, miss: object,
+                    loop: bool = False) -> TransformException:
+        """Return the error of a walk that failed (the frame-exists check runs only here).
 
-        - pose: ``at`` (interpolated ``(parent, T_parent_child)``), :func:`_compose_path`;
-        - latest time: ``link`` (newest parent and stamp), :meth:`_latest_common_time`;
-        - path check (``can_transform``): ``sample_at`` (no math), the walk's success alone;
-        - batch (vectorised): ``path_at`` (newest parent, the cache), :meth:`_resolve_many`.
-
-        Raises tf2's errors: ExtrapolationException of the link without data, when the walk
-        from the target cannot reach the source's path; ConnectivityException when the two
-        frames have different roots; LookupException for a loop.
+        A walk with an unknown frame always fails (it cannot reach a frame the buffer does
+        not know), so :meth:`_require` first: tf2's LookupException; then a loop; then the
+        ExtrapolationException of the link ``miss`` without data at ``t``; else
+        ConnectivityException (different trees).
         """
-        get = self._caches.get
-        up: list = []
-        push = up.append
-        index = {source: 0}
-        n = 0
-        frame = source
-        miss = None
-        while frame != target:
-            c = get(frame)
-            if c is None:
-                break
-            item = c.link if gather is None else gather[c.__class__](c, t)
-            if item is None:
-                miss = c
-                break
-            push(item)
-            n += 1
-            frame = item[0]
-            if frame in index:
-                raise self._loop()
-            index[frame] = n
-        else:
-            return up, n, _NO_ITEMS
-        down: list = []
-        push = down.append
-        n = 0
-        frame = target
-        while frame not in index:
-            c = get(frame)
-            if c is None:
-                if miss is not None:
-                    raise self._miss(miss, t, target, source)
-                raise self._connectivity(target, source)
-            item = c.link if gather is None else gather[c.__class__](c, t)
-            if item is None:
-                raise self._miss(c, t, target, source)
-            push(item)
-            frame = item[0]
-            n += 1
-            if n > MAX_GRAPH_DEPTH:
-                raise self._loop()
-        return up, index[frame], down
-
-    @staticmethod
-    def _miss(cache: object, t: int, target: str, source: str) -> ExtrapolationException:
-        cls, why = cache.miss(t)
-        return cls(why + _suffix(source, target))
-
-    def _latest_common_time(self, target: str, source: str) -> int:
-        """Return the newest time all dynamic links on the path hold data (0: all static).
-
-        The latest-time finaliser: the oldest of the newest stamps the walk gathered.
-        """
-        up, k, down = self._walk(target, source, 0, None)
-        m = None
-        for _, s in (up if k == len(up) else up[:k]):
-            if s is not None and (m is None or s < m):
-                m = s
-        for _, s in down:
-            if s is not None and (m is None or s < m):
-                m = s
-        return m or 0
+        self._require(fn, target, source)
+        if loop:
+            return self._loop()
+        if miss is not None:
+            cls, why = miss.miss(t)
+            return cls(why + _suffix(source, target))
+        return self._connectivity(target, source)
 
     def _resolve_many(self, target: str, source: str,
                       times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Look the path by the newest parents up at all ``times`` (the batch accumulator)."""
         n = times.shape[0]
-        up, k, down = self._walk(target, source, 0, _PATH_AT)
+        up, down = self._walk_caches(target, source, 0, 'lookupTransform')
         fallback = np.zeros(n, dtype=bool)
         src_q = np.zeros((n, 4))
         src_q[:, 0] = 1.0
         src_t = np.zeros((n, 3))
-        for i in range(k):
-            q, t = up[i][1].at_many(times, fallback)
+        for i, cache in enumerate(up):
+            q, t = cache.at_many(times, fallback)
             src_q, src_t = (q, t) if i == 0 else vec.compose(q, t, src_q, src_t)
         if down:
             tgt_q = tgt_t = None
-            for i, (_, cache) in enumerate(down):
+            for i, cache in enumerate(down):
                 q, t = cache.at_many(times, fallback)
                 tgt_q, tgt_t = (q, t) if i == 0 else vec.compose(q, t, tgt_q, tgt_t)
             out_q, out_t = vec.inverse_compose(tgt_q, tgt_t, src_q, src_t)
@@ -899,8 +820,7 @@ class TransformBuffer:
         # Stamps the shared path cannot answer (extrapolation, re-parenting) go the scalar way,
         # which gives the exact tf2 answer or raises its error.
         for j in np.flatnonzero(fallback):
-            t = int(times[j])
-            pose = _compose_path(*self._walk(target, source, t, _AT))
+            pose = self._walk_pose(target, source, int(times[j]), 'lookupTransform')
             out_q[j] = pose[:4]
             out_t[j] = pose[4:]
         return out_q, out_t

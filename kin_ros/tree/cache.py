@@ -8,9 +8,10 @@ The buffer uses a cache only through this interface (both classes have it):
 ``static``, ``authority``, ``parents`` (read only: parent -> samples naming it), ``link``
 (read only: newest parent and newest stamp, None as the stamp of a static link), ``len()``,
 ``latest()``, ``latest_parent()``, ``latest_stamp()``, ``oldest_stamp()``, ``rejects()``,
-``prune()``, ``insert()``, ``miss()``, ``at_many()`` (vectorised) and the walk's gatherers
-``at()``, ``sample_at()``, ``path_at()`` (each ``(t) -> (parent, datum)``, None without data
-at ``t``).
+``prune()``, ``insert()``, ``add()`` (prune, window check and insert in one call: the usual
+insert), ``miss()``, ``at_many()`` (vectorised) and the walk's gatherers ``at()`` and
+``sample_at()`` (each ``(t) -> (parent, datum)``, None without data at ``t``; see
+:mod:`kin_ros.tree.walk`).
 """
 
 from bisect import bisect_left
@@ -141,6 +142,34 @@ class DynamicCache:
         entries.insert(i, entry)
         return _NO_PARENTS
 
+    def add(self, stamp_ns: int, entry: Entry) -> tuple[str, ...] | None:
+        """Insert a sample naming a parent the cache already names: tf2's ``insertData``.
+
+        Prunes first (the window behind the newest stamp before this sample), then inserts as
+        :meth:`insert`; returns the parents no sample names any more. A sample older than the
+        window changes nothing and returns None (:meth:`rejects` says why; tf2 prunes all the
+        same, which the caller then does with :meth:`prune`). One call for the usual insert.
+        """
+        stamps = self.stamps
+        newest = stamps[-1]
+        cutoff = newest - self.cache_time_ns
+        if stamp_ns < cutoff:
+            return None
+        lost = self.prune() if stamps[0] < cutoff else _NO_PARENTS
+        if stamp_ns > newest:  # the usual case: a new newest sample
+            parent = entry[0]
+            parents = self.parents
+            parents[parent] = parents.get(parent, 0) + 1
+            stamps.append(stamp_ns)
+            self.entries.append(entry)
+            self.version += 1
+            self.link = (parent, stamp_ns)
+        else:
+            lost += self.insert(stamp_ns, entry)
+        if lost and entry[0] in lost:  # pruned away, then named again by this sample
+            lost = tuple(p for p in lost if p != entry[0])
+        return lost
+
     def at(self, t: int) -> Entry | None:
         """Return ``(parent, T_parent_child)`` at time ``t`` (ns), or None to extrapolate.
 
@@ -195,10 +224,6 @@ class DynamicCache:
             return None
         return self.entries[i - 1]
 
-
-    def path_at(self, t: int) -> tuple:
-        """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
-        return self.link[0], self
     def arrays(self) -> tuple:
         """Return ``(version, stamps, poses (N, 7), parent codes, {parent: code})`` as numpy.
 
@@ -327,6 +352,10 @@ class StaticCache:
             return (old[0],)
         return _NO_PARENTS
 
+    def add(self, stamp_ns: int, entry: Entry) -> tuple[str, ...]:
+        """Replace the sample by one naming the same parent (as :meth:`insert`)."""
+        return self.insert(stamp_ns, entry)
+
     def at(self, t: int) -> Entry | None:
         """Return ``(parent, T_parent_child)``, whatever the time."""
         return self._entry
@@ -339,10 +368,6 @@ class StaticCache:
         """Return the sample, whatever the time."""
         return self._entry
 
-
-    def path_at(self, t: int) -> tuple:
-        """Return ``(newest parent, self)`` whatever ``t``: the vectorised walk's gatherer."""
-        return self.link[0], self
     def at_many(self, times: np.ndarray,
                 fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the sample at all ``times``: ``(quats (N, 4) wxyz, translations (N, 3))``."""
