@@ -3,6 +3,7 @@
 import logging
 import math
 
+import numpy as np
 import pytest
 
 from kin_ros.geometry import Quaternion, Transform
@@ -279,3 +280,49 @@ def test_geometry_transform_goes_in_exactly():
     st = buf.lookup_transform('a', 'b', S)
     assert st.as_tuple() == (q.w, q.x, q.y, q.z, 1.0, -2.0, 3.0)
     assert st.transform.isclose(T, 1e-15)
+
+
+def test_a_parent_pruned_away_and_named_again_stays_a_known_frame():
+    # b hangs from a, then from x; the next sample from a prunes a's only sample (the window
+    # behind x's 15 s is 5 .. 15 s) and names a again in the same insert: a stays known.
+    buf = TransformBuffer(cache_time_ns=10 * S)
+    assert buf.set_transform(tf(1.0), 'a', 'b', 0)
+    assert buf.set_transform(tf(2.0), 'x', 'b', 15 * S)
+    assert buf.set_transform(tf(3.0), 'a', 'b', 16 * S)
+    info = buf.frame_info('b')
+    assert (info.samples, info.oldest_stamp_ns, info.parent) == (2, 15 * S, 'a')
+    assert buf.frames() == ['a', 'b', 'x'] and buf.has_frame('a')
+    assert buf.lookup_transform('a', 'b', 16 * S).translation_xyz == (3.0, 0.0, 0.0)
+    # x's last sample goes at the insert after 26 s (cutoff 16 s): x is forgotten, a is not.
+    assert buf.set_transform(tf(4.0), 'a', 'b', 26 * S)
+    assert buf.frames() == ['a', 'b', 'x']
+    assert buf.set_transform(tf(5.0), 'a', 'b', 27 * S)
+    assert buf.frames() == ['a', 'b'] and not buf.has_frame('x')
+
+
+def test_an_old_sample_is_refused_after_the_prune_tf2_runs_first(caplog):
+    buf = TransformBuffer(cache_time_ns=10 * S)
+    for k in (0, 5, 20):
+        assert buf.set_transform(tf(float(k)), 'odom', 'base_link', k * S)
+    assert buf.frame_info('base_link').samples == 3  # 0 s goes at the next insert
+    with caplog.at_level(logging.WARNING, logger='kin_ros.tree'):
+        rejection = buf.insert_tuple((1.0, 0, 0, 0, 0, 0, 0), 'odom', 'base_link', 9 * S)
+    assert rejection.code == R.OLD_DATA and 'older than the cache window' in rejection.text
+    # Refused, and pruned all the same (tf2's insertData): 0 s and 5 s are gone.
+    info = buf.frame_info('base_link')
+    assert (info.samples, info.oldest_stamp_ns) == (1, 20 * S)
+
+
+def test_numbers_that_are_not_floats_are_stored_as_floats():
+    buf = TransformBuffer()
+
+    class Float(float):
+        pass
+
+    poses = [(1, 0, 0, 0, 1, 2, 3), tuple(np.float64(v) for v in (1, 0, 0, 0, 1, 2, 3)),
+             (Float(1.0), 0.0, 0.0, 0.0, 1.0, 2.0, Float(3.0))]
+    for k, pose in enumerate(poses):
+        assert buf.insert_tuple(pose, 'a', f'b{k}', S) is None
+        got = buf.lookup_transform('a', f'b{k}', S).as_tuple()
+        assert got == (1.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0)
+        assert all(v.__class__ is float for v in got)

@@ -262,6 +262,38 @@ def test_unknown_frames_name_the_frame_and_the_argument(moving):
         moving.parent_of('cam')
 
 
+def test_an_unknown_frame_is_named_first_by_every_query(moving):
+    # The walk fails for an unknown frame whatever else is wrong (a link without data at the
+    # time, another tree); every query reports the unknown frame, in tf2's words.
+    moving.set_transform(tf(), 'world', 'table', 0, static=True)
+    unknown_source = ('"cam" passed to lookupTransform argument source_frame does not exist. '
+                      'Known frames: [base_link, laser, odom, table, world]')
+    for t in (0, 11 * S, 99 * S):  # latest, inside the data, beyond it
+        with pytest.raises(LookupException) as err:
+            moving.lookup_transform('laser', 'cam', t)
+        assert str(err.value) == unknown_source
+        with pytest.raises(LookupException, match='"cam" passed to lookupTransform argument '
+                           'target_frame does not exist'):
+            moving.lookup_transform('cam', 'laser', t)
+        assert not moving.can_transform('laser', 'cam', t)
+        assert moving.can_transform('laser', 'cam', t, return_reason=True) == (
+            False, unknown_source)
+        with pytest.raises(LookupException, match='"cam" passed to lookupTransform argument '
+                           'source_frame'):
+            moving.lookup_transforms('laser', 'cam', np.array([t, 11 * S]))
+    with pytest.raises(LookupException, match='"cam" passed to getLatestCommonTime argument '
+                       'source_frame'):
+        moving.get_latest_common_time('table', 'cam')
+    with pytest.raises(LookupException, match='"cam" passed to getLatestCommonTime argument '
+                       'target_frame'):
+        moving.get_latest_common_time('cam', 'cam')
+    # With both frames known the same lookups give the walk's own errors.
+    with pytest.raises(ExtrapolationException):
+        moving.lookup_transform('laser', 'odom', 99 * S)
+    with pytest.raises(ConnectivityException):
+        moving.lookup_transform('table', 'laser', 11 * S)
+
+
 def test_frames_of_different_trees_raise_connectivity(moving):
     moving.set_transform(tf(), 'world', 'table', 0, static=True)
     with pytest.raises(ConnectivityException) as err:
