@@ -15,6 +15,7 @@ A built walk is ``walk(self, target, source, t, fn) -> answer``: ``self`` the bu
 time in ns (0 for an all-static path), ``fn`` the tf2 function name its errors cite.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import linecache
 import textwrap
@@ -24,7 +25,10 @@ from kin_ros.tree.pose_tuple import compose, inverse_compose, tf2_sign
 #: Longest walk from a frame to its root before the tree is declared to contain a loop.
 MAX_GRAPH_DEPTH = 1000
 
-#: The walk. ``{name}`` marks where an accumulator's code goes (indented as the mark).
+#: The walk. ``{name}`` marks where an accumulator's code goes (indented as the mark). Calls
+#: are written as CPython specialises them best: ``caches.get(frame)`` and ``chain.append(x)``
+#: on the object, not through a bound-method alias (``get = caches.get``), which costs more
+#: per call than it saves.
 TEMPLATE = """\
 def {name}(self, target, source, t, fn):
     caches = self._caches
@@ -127,7 +131,7 @@ def _substitute(template: str, fields: dict[str, str]) -> str:
     return '\n'.join(out) + '\n'
 
 
-def build(acc: Accumulator):
+def build(acc: Accumulator) -> Callable:
     """Return the walk of :data:`TEMPLATE` with ``acc`` written in, as a plain function."""
     fields = {k: v for k, v in vars(acc).items() if k != 'fail'}
     fields.update(acc.fail if acc.fail is not None else RAISE)
