@@ -2,14 +2,24 @@
 
 Prints a Markdown section (measure | kin_ros | peer or floor | ratio | goal). Every figure is
 measured in this run on the same trees. Timings are printed, never asserted.
+
+``--instructions REF`` instead counts the instructions (valgrind's callgrind; the load of a
+shared machine does not change them) of each kin_ros workload of this benchmark, and of the
+Buffer calls of ``bench/ros_tf.py``, in this checkout and in ``REF`` (a git revision, checked
+out in a temporary worktree, or a checkout's directory), and prints both per call. For a
+change that must leave the buffer no slower: ``.venv/bin/python bench/tree.py --instructions
+add1489``.
 """
 
 from bisect import bisect_left
 import gc
 import math
+import os
 from pathlib import Path
 import random
+import subprocess
 import sys
+import tempfile
 import time
 import timeit
 
@@ -21,7 +31,10 @@ from pytransform3d.transform_manager import (
 )
 import pytransform3d.transformations as pt
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# ``--drive ROOT N``: the instruction-count driver imports kin_ros from the checkout ROOT.
+ROOT = (sys.argv[sys.argv.index('--drive') + 1] if '--drive' in sys.argv
+        else str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, ROOT)
 
 from kin_ros.geometry import Quaternion, Transform  # noqa: E402
 from kin_ros.tree import TransformBuffer  # noqa: E402
@@ -381,5 +394,196 @@ def main() -> None:
     print()
 
 
+# ------------------------------------------------------------------ instruction counts
+def kin_ros_workloads(n: int) -> list[tuple[str, object, int]]:
+    """Return ``(name, fn, calls)`` per kin_ros workload above (and ros_tf.py's Buffer calls).
+
+    Uses only calls every version of the buffer has; ``calls`` scales with ``n``.
+    """
+    out = []
+    buf = TransformBuffer()
+    tfs = [Transform(Quaternion(*pose_at(k, 0)[:4]), pose_at(k, 0)[4:]) for k in range(100)]
+    tups = [pose_at(k, 0) for k in range(100)]
+    names = [f'l{k}' for k in range(100)]
+    parents = ['odom'] + names[:-1]
+    clock = [0]
+
+    def insert_transform():
+        clock[0] += S // 100
+        for k in range(100):
+            buf.set_transform(tfs[k], parents[k], names[k], clock[0])
+
+    def insert_tuple():
+        clock[0] += S // 100
+        for k in range(100):
+            buf.set_transform_tuple(tups[k], parents[k], names[k], clock[0])
+
+    out += [('insert, set_transform (x100)', insert_transform, n // 20),
+            ('insert, set_transform_tuple (x100)', insert_tuple, n // 20)]
+    buf7 = TransformBuffer(cache_time_ns=3600 * S)
+    stamps = [k * S // 100 for k in range(1000)]
+    for e, (p, c) in enumerate(LECTURE_EDGES):
+        for k, st in enumerate(stamps):
+            buf7.set_transform_tuple(pose_at(e, k), p, c, st)
+    tq = stamps[400] + 3_333_333
+    out += [('4-edge interpolated lookup', lambda: buf7.lookup_transform('E', 'C', tq), n),
+            ('4-edge lookup at time 0', lambda: buf7.lookup_transform('E', 'C'), n),
+            ('4-edge lookup + .transform',
+             lambda: buf7.lookup_transform('E', 'C', tq).transform, n),
+            ('4-edge can_transform', lambda: buf7.can_transform('E', 'C', tq), n),
+            ('1-edge lookup', lambda: buf7.lookup_transform('A', 'B', tq), n),
+            ('frame to itself', lambda: buf7.lookup_transform('C', 'C', tq), n),
+            ('get_latest_common_time', lambda: buf7.get_latest_common_time('E', 'C'), n)]
+    rng = np.random.default_rng(4)
+    times = np.sort(rng.integers(stamps[1], stamps[-2], 1000)).astype(np.int64)
+    live = [stamps[-1]]
+
+    def many_after_insert():
+        live[0] += 1000
+        for e, (p, c) in enumerate(LECTURE_EDGES):
+            buf7.set_transform_tuple(pose_at(e, 999), p, c, live[0])
+        buf7.lookup_transforms('E', 'C', times)
+
+    out += [('many stamps (1000)', lambda: buf7.lookup_transforms('E', 'C', times), n // 50),
+            ('many stamps after an insert on each link', many_after_insert, n // 50)]
+    bufc = TransformBuffer()
+    for k in range(1, 50):
+        bufc.set_transform_tuple(pose_at(k, k), f'f{k - 1}', f'f{k}', 0, static=True)
+    out.append(('50-frame chain', lambda: bufc.lookup_transform('f49', 'f0'), n // 10))
+    rr = random.Random(4)
+    bufr = TransformBuffer()
+    for k in range(1, 1000):
+        parent = rr.randrange(k)
+        bufr.set_transform_tuple(pose_at(k, parent), f'f{parent}', f'f{k}', 0, static=True)
+    pairs = [(f'f{rr.randrange(1000)}', f'f{rr.randrange(1000)}') for _ in range(200)]
+
+    def random_pairs():
+        for a, b in pairs:
+            bufr.lookup_transform(a, b)
+
+    out.append(('random pairs, 1000 frames (x200)', random_pairs, n // 100))
+    buft = TransformBuffer()
+    tnames = [f'link{k}' for k in range(100)]
+    tparents = ['odom'] + tnames[:-1]
+    kk = [0]
+
+    def traffic():  # 100 Hz on 100 frames, the 10 s window full: every insert prunes
+        k = kk[0]
+        kk[0] += 1
+        a = k * 1e-3
+        for p, c in zip(tparents, tnames):
+            a += 1e-6
+            buft.set_transform_tuple(
+                (math.cos(a), 0.0 * a, a * 0.0, math.sin(a), a, 0.5 * a, 0.1 * a), p, c,
+                k * S // 100)
+
+    for _ in range(1100):
+        traffic()
+    out.append(('insert, window full (x100)', traffic, n // 20))
+    try:
+        out += _ros_workloads(n)
+    except ImportError:  # no rclpy: the core rows only
+        pass
+    return out
+
+
+def _ros_workloads(n: int) -> list[tuple[str, object, int]]:
+    """bench/ros_tf.py's Buffer calls on its tree (kin_ros.ros.Buffer; no rclpy.init)."""
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.time import Time
+
+    from kin_ros.ros import Buffer
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from ros_tf import EDGES, RATE_HZ, SPAN_S, T0_NS, _make_tf
+
+    buf = Buffer()
+    step = S // RATE_HZ
+    m = int(SPAN_S * RATE_HZ) + 1
+    for i in range(m):
+        for k, (p, c) in enumerate(EDGES):
+            buf.set_transform(_make_tf(TransformStamped, p, c, T0_NS + i * step, k, 0.4 * k),
+                              'bench')
+    t_interp = Time(nanoseconds=T0_NS + 1_005_000_000)
+    latest = Time()
+    msgs = iter([_make_tf(TransformStamped, 'D', 'E', T0_NS + (m + i) * step, 3, 1.2)
+                 for i in range(n + 100)])
+    return [('ros Buffer.lookup_transform', lambda: buf.lookup_transform('E', 'C', t_interp), n),
+            ('ros Buffer.lookup_transform, latest',
+             lambda: buf.lookup_transform('E', 'C', latest), n),
+            ('ros Buffer.can_transform', lambda: buf.can_transform('E', 'C', t_interp), n),
+            ('ros Buffer.set_transform', lambda: buf.set_transform(next(msgs), 'bench'), n)]
+
+
+def drive(n: int) -> None:
+    """Run each workload between two ``os.getppid()`` calls: callgrind dumps at each one."""
+    names = []
+    for name, fn, calls in kin_ros_workloads(n):
+        calls = max(calls, 1)
+        for _ in range(20):  # warm up (CPython specialises the code)
+            fn()
+        os.getppid()  # dump: the set-up
+        for _ in range(calls):
+            fn()
+        os.getppid()  # dump: the workload
+        names.append((name, calls))
+    print('\n'.join(f'{calls} {name}' for name, calls in names))
+
+
+def count_instructions(root: str, n: int) -> dict[str, float]:
+    """Return the instructions per call of each workload with kin_ros from ``root``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        # os_getppid: CPython's C function behind os.getppid (libpython keeps its symbol).
+        cmd = ['valgrind', '--tool=callgrind', '--dump-before=os_getppid',
+               f'--callgrind-out-file={tmp}/cg', sys.executable, __file__, '--drive', root,
+               str(n)]
+        # PYTHONHASHSEED: the same dict layouts in every run.
+        env = {**os.environ, 'PYTHONHASHSEED': '0'}
+        out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
+        totals = []
+        for k in range(1, 2 * len(out.stdout.splitlines()) + 1):
+            with open(f'{tmp}/cg.{k}') as f:
+                totals.append(next(int(line.split()[1]) for line in f
+                                   if line.startswith(('summary:', 'totals:'))))
+    result = {}
+    for j, line in enumerate(out.stdout.splitlines()):
+        calls, name = line.split(' ', 1)
+        result[name] = totals[2 * j + 1] / int(calls)
+    return result
+
+
+def instructions(ref: str, n: int = 200) -> None:
+    """Print the instructions per call of each workload here and in ``ref``."""
+    here = str(Path(__file__).resolve().parents[1])
+    worktree = None
+    if Path(ref).is_dir():
+        root = ref
+    else:
+        worktree = tempfile.mkdtemp(prefix='kin_ros-ref-')
+        subprocess.run(['git', '-C', here, 'worktree', 'add', '--detach', worktree, ref],
+                       check=True, capture_output=True)
+        root = worktree
+    try:
+        before = count_instructions(root, n)
+        after = count_instructions(here, n)
+    finally:
+        if worktree is not None:
+            subprocess.run(['git', '-C', here, 'worktree', 'remove', '--force', worktree],
+                           check=False, capture_output=True)
+    print(f'## Tree: instructions per call (callgrind), {ref} and this checkout\n')
+    print(f'| workload | {ref} | this checkout | change |')
+    print('|---|---|---|---|')
+    for name, ir in after.items():
+        old = before.get(name)
+        change = f'{(ir - old) / old * 100:+.1f} %' if old else '-'
+        print(f'| {name} | {old:,.0f} | {ir:,.0f} | {change} |' if old else
+              f'| {name} | - | {ir:,.0f} | - |')
+    print()
+
+
 if __name__ == '__main__':
-    main()
+    if '--drive' in sys.argv:
+        drive(int(sys.argv[sys.argv.index('--drive') + 2]))
+    elif '--instructions' in sys.argv:
+        instructions(sys.argv[sys.argv.index('--instructions') + 1])
+    else:
+        main()

@@ -59,6 +59,9 @@ def interpolate(q0: np.ndarray, t0: np.ndarray, q1: np.ndarray, t1: np.ndarray,
         wb[lin] = r[lin]
     q = wa[:, None] * q0 + wb[:, None] * q1
     if lin.any():
+        # A row at ratio 0 (a stamp of a sample) is the sample itself, bit for bit, as the
+        # scalar lookup returns it: renormalised it could flip tf2's sign at a tie.
+        lin &= r != 0.0
         q[lin] /= np.linalg.norm(q[lin], axis=1)[:, None]
     return q, t0 + r[:, None] * (t1 - t0)
 

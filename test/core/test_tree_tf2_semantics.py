@@ -8,7 +8,7 @@ import math
 import threading
 import time
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -61,6 +61,9 @@ def shepperd(q_wxyz):
 @settings(max_examples=300, deadline=None)
 @given(st.tuples(unit, unit, unit, unit).filter(lambda q: sum(v * v for v in q) > 1e-3),
        st.tuples(unit, unit, unit, unit).filter(lambda q: sum(v * v for v in q) > 1e-3))
+# |y| and |z| of the product 1 ulp apart: the vectorised lookup renormalised the samples at
+# their own stamps and took the other sign.
+@example((0.625, 0.625, 0.5, 0.25), (0.625, 0.625, -1.0, 0.25))
 def test_lookups_return_tf2s_quaternion_components(q1, q2):
     buf = TransformBuffer()
     n1, n2 = (math.sqrt(sum(v * v for v in q)) for q in (q1, q2))
