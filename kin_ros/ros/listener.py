@@ -47,6 +47,9 @@ UNKNOWN_AUTHORITY = 'unknown'
 _AUTHORITY_REFRESH_S = 1.0
 #: Messages one callback takes from its queue beyond the one it was called with.
 DRAIN_LIMIT = 1000
+#: Longest a drain keeps the executor (s): under a flood the node's timers still run
+#: (``tf_echo`` printed 2 lines in 12 s while 50,000 transforms/s arrived on a loaded machine).
+DRAIN_BUDGET_S = 0.01
 #: A backward clock jump larger than this clears the dynamic transforms.
 DEFAULT_JUMP_BACK = Duration(nanoseconds=1_000_000)
 
@@ -218,7 +221,7 @@ class TransformListener:
         callback keeps the listener ahead of its queue (see bench/ros_tf.py).
         """
         insert = self._insert_all
-        return drain(sub, lambda msg, info: insert(msg, static), limit)
+        return drain(sub, lambda msg, info: insert(msg, static), limit, DRAIN_BUDGET_S)
 
     def _ahead_of_clock(self, msg: Any, rejection: Rejection) -> bool:
         """Say whether ``msg`` was refused because its frame holds data from before a jump.

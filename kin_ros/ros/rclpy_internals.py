@@ -15,6 +15,7 @@ When rclpy changes these, this file is the only one to fix.
 
 from __future__ import annotations
 
+import time
 from typing import Any, Callable
 
 from rclpy.exceptions import InvalidHandle
@@ -28,15 +29,20 @@ RCLError = _rclpy.RCLError
 UnknownROSArgsError = _rclpy.UnknownROSArgsError
 
 
-def drain(sub: Subscription, callback: Callable[[Any, Any], object], limit: int) -> int:
+def drain(sub: Subscription, callback: Callable[[Any, Any], object], limit: int,
+          budget_s: float | None = None) -> int:
     """Take up to ``limit`` queued messages of ``sub``, calling ``callback(msg, info)`` for each.
 
     ``msg`` is a message object, or the CDR bytes for a raw subscription; ``info`` is rclpy's
-    message info dict (``source_timestamp``, ``received_timestamp`` in ns, ...). Returns how
-    many were taken; a subscription destroyed meanwhile ends the drain (no error). Exceptions of
-    ``callback`` propagate.
+    message info dict (``source_timestamp``, ``received_timestamp`` in ns, ...). ``budget_s``
+    (steady-clock seconds) ends the drain once spent, so that a queue refilled as fast as it
+    is taken does not hold the executor: its timers and other callbacks run in between.
+    Returns how many were taken; a subscription destroyed meanwhile ends the drain (no
+    error). Exceptions of ``callback`` propagate.
     """
     taken = 0
+    end = None if budget_s is None else time.monotonic() + budget_s
+    now = time.monotonic
     try:
         handle = sub.handle
         with handle:
@@ -51,6 +57,8 @@ def drain(sub: Subscription, callback: Callable[[Any, Any], object], limit: int)
                     break
                 callback(item[0], item[1])
                 taken += 1
+                if end is not None and now() >= end:
+                    break
     except InvalidHandle:  # destroyed while shutting down
         pass
     return taken

@@ -197,6 +197,17 @@ def run_frames(spawn, sim_s: float, speed: float = 5.0) -> dict:
             'published': int(re.search(r'done (\d+)', spawn.output(pub)).group(1))}
 
 
+def test_a_tf_flood_does_not_starve_the_listening_nodes_timer(spawn):
+    # 100 frames at 100 Hz at 10x: 100,000 transforms/s, more than one loaded core inserts.
+    # The listener drains its queue in bursts; a burst bounded only by a message count (1000
+    # messages of 100 transforms) held the executor for seconds, and tf_echo's 10 Hz timer
+    # printed 2 lines in 12 s. Bounded in time, the timer runs between bursts.
+    r = run_frames(spawn, 30.0, speed=10.0)
+    took_s = 30.0 / 10.0
+    assert r['lookup_errors_after_first'] == 0, r
+    assert r['printed'] >= 10 * took_s / 3, r
+
+
 @pytest.mark.soak
 @pytest.mark.timeout(900)
 def test_soak_100_frames_at_100_hz_for_10_minutes_of_stamped_time(spawn):
@@ -204,10 +215,11 @@ def test_soak_100_frames_at_100_hz_for_10_minutes_of_stamped_time(spawn):
     r = run_frames(spawn, sim_s)
     assert r['lookup_errors_after_first'] == 0 and r['printed'] > 5, r
     s = r['samples_kib']
-    # Bounded by the cache window: the memory of the last fifth is within 20 MiB of the
-    # memory once the 10 s window was full (2 s of real time at 5x).
-    settled = s[len(s) // 5:]
-    assert max(settled[-max(1, len(settled) // 5):]) <= settled[0] + 20 * 1024, s
+    # Bounded by the cache window: the memory of the last fifth is within 20 MiB of the memory
+    # half way through, when the 10 s window had long been full (at 5x, 2 s of real time; a
+    # publisher slowed down by load takes longer to fill it, so not a fixed early sample).
+    # Keeping every transform would add 100 MiB over the second half.
+    assert max(s[-max(1, len(s) // 5):]) <= s[len(s) // 2] + 20 * 1024, s
     record('load', f'100 frames at 100 Hz into tf_echo, {sim_s:g} s of stamped time at 5x',
            f'{r["published"]} transforms', f'0 lookup errors at time 0; peak RSS '
            f'{r["peak_rss_mib"]:.0f} MiB, final {r["final_rss_mib"]:.0f} MiB',
