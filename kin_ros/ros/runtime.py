@@ -12,10 +12,11 @@ the command line without the program name; None reads ``sys.argv``) and returns
 3. initialises rclpy with SIGINT and SIGTERM raising ``KeyboardInterrupt`` (rclpy's own
    handler shuts the context down under a running multithreaded executor, which then fails
    while it builds its next wait set, and main-thread publishers fail with "context is
-   invalid"). While the executor spins in the main thread, and while ``Spin.on_exit`` runs,
-   the signal is only noted and spinning ends after the step that is running: a callback is
-   never cut in the middle (an exception raised inside a writer's half-done chunk would
-   leave the recording with a chunk that its own index contradicts);
+   invalid"). While ``start`` builds the nodes, while the executor spins in the main thread,
+   and while ``Spin.on_exit`` runs, the signal is only noted: starting completes, spinning
+   ends after the step that is running, and ``on_exit`` always runs. A callback is never cut
+   in the middle (an exception raised inside a writer's half-done chunk would leave the
+   recording with a chunk that its own index contradicts);
 4. builds the nodes with ``start(options)``: a ``Node``, a list of them, or a ``Spin`` that
    also says how to spin them;
 5. spins until Ctrl-C, SIGTERM, an external shutdown, ``Spin.until()``, or the end of
@@ -300,7 +301,8 @@ def run(name: str, args: Sequence[str] | None,
     status: int | None = EXIT_OK
     try:
         try:
-            made = start(options)
+            with interrupts_deferred():   # Ctrl-C while starting: start, then stop (on_exit)
+                made = start(options)
         except (ValueError, ParameterException) as err:
             print(_one_line(name, err), file=sys.stderr, flush=True)
             return EXIT_USAGE
@@ -325,7 +327,9 @@ def _spin_and_finish(spin: Spin) -> int | None:
     status: int | None = None
     ending = Ending(interrupted=True)
     try:
-        if spin.foreground is not None:
+        if _Interrupts.pending:   # Ctrl-C or SIGTERM came while the nodes were being built
+            pass
+        elif spin.foreground is not None:
             status = _spin_beside(spin)
             ending = Ending(interrupted=False)
         else:

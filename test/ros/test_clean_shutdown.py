@@ -180,6 +180,12 @@ from kin_ros.ros.runtime import Spin, run
 
 def start(_options):
     node = Node('long_callback')
+    if sys.argv[1:] == ['slow-start']:
+        print('starting', flush=True)
+        deadline = time.monotonic() + 1.5
+        while time.monotonic() < deadline:
+            sum(range(1000))
+        print('started', flush=True)
 
     def callback():
         print('begin', flush=True)
@@ -196,7 +202,7 @@ def start(_options):
     return Spin([node], threads=1, on_exit=on_exit)
 
 
-raise SystemExit(run('long_callback', sys.argv[1:], start))
+raise SystemExit(run('long_callback', [], start))
 """
 
 
@@ -219,3 +225,17 @@ def test_ctrl_c_ends_spinning_between_callbacks_never_inside_one(spawn, tmp_path
     assert lines[-1] == 'on_exit interrupted=True' and lines[-2] == 'end', out
     assert 'Traceback' not in out, out
     assert time.monotonic() - began < 10, out
+
+
+def test_ctrl_c_while_starting_lets_the_start_finish_and_runs_on_exit(spawn, tmp_path):
+    # The recorder's node is in the graph before its start has finished; a Ctrl-C then used to
+    # skip on_exit: exit 0 without finishing or reporting the recording.
+    script = tmp_path / 'slow_start.py'
+    script.write_text(LONG_CALLBACK)
+    proc = spawn([sys.executable, script, 'slow-start'])
+    assert wait_for(lambda: 'starting' in spawn.output(proc) or proc.poll() is not None,
+                    timeout=30), spawn.output(proc)
+    assert spawn.stop(proc, signal.SIGINT, timeout=30) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    assert 'started' in out and out.rstrip().endswith('on_exit interrupted=True'), out
+    assert 'Traceback' not in out, out
