@@ -66,14 +66,10 @@ def _make_tf(msg_type, parent: str, child: str, stamp_ns: int, k: int, phase: fl
     return msg
 
 
-def buffer_workload(package: str) -> dict:
-    """Time the Buffer calls of ``package`` (``kin_ros.ros`` or ``tf2_ros``), us per call."""
-    import importlib
-
+def filled_buffer(Buffer) -> tuple:  # noqa: N803 - a class
+    """Return ``(buffer, samples per edge)``: ``Buffer()`` holding SPAN_S of every edge."""
     from geometry_msgs.msg import TransformStamped
-    from rclpy.time import Time
 
-    Buffer = importlib.import_module(package).Buffer  # noqa: N806
     buf = Buffer()
     step = 10**9 // RATE_HZ
     n = int(SPAN_S * RATE_HZ) + 1
@@ -81,6 +77,18 @@ def buffer_workload(package: str) -> dict:
         for k, (p, c) in enumerate(EDGES):
             buf.set_transform(_make_tf(TransformStamped, p, c, T0_NS + i * step, k, 0.4 * k),
                               'bench')
+    return buf, n
+
+
+def buffer_workload(package: str) -> dict:
+    """Time the Buffer calls of ``package`` (``kin_ros.ros`` or ``tf2_ros``), us per call."""
+    import importlib
+
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.time import Time
+
+    buf, n = filled_buffer(importlib.import_module(package).Buffer)
+    step = 10**9 // RATE_HZ
     t_interp = Time(nanoseconds=T0_NS + 1_005_000_000)
 
     def best(fn) -> float:

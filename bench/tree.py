@@ -43,6 +43,21 @@ S = 10**9
 LECTURE_EDGES = [('A', 'B'), ('B', 'C'), ('A', 'D'), ('D', 'E'), ('A', 'F'), ('F', 'G')]
 
 
+
+def _many_after_insert(buf7, times: np.ndarray, last_ns: int):
+    """Return a call: an insert on every link, then one lookup of all ``times``.
+
+    The inserts make the caches rebuild their numpy copies; each call's are 1 us later.
+    """
+    live = [last_ns]
+
+    def call() -> None:
+        live[0] += 1000
+        for e, (p, c) in enumerate(LECTURE_EDGES):
+            buf7.set_transform_tuple(pose_at(e, 999), p, c, live[0])
+        buf7.lookup_transforms('E', 'C', times)
+    return call
+
 def per_call_us(fn, min_time: float = 0.1, repeat: int = 3) -> float:
     """Return the best per-call time of ``fn`` in microseconds (best of ``repeat`` runs)."""
     timer = timeit.Timer(fn)
@@ -338,16 +353,7 @@ def main() -> None:
     pt_many /= times.size
     row('many-stamps lookup, per stamp (1000 stamps, 4 edges)', many, pt_many,
         'pytransform3d temporal, vectorised', '>= 5x faster')
-    live = [stamps[-1]]
-
-    def many_after_insert():
-        # An insert on every link first: the numpy copies of the caches are rebuilt.
-        live[0] += 1000
-        for e, (p, c) in enumerate(LECTURE_EDGES):
-            buf7.set_transform_tuple(pose_at(e, 999), p, c, live[0])
-        buf7.lookup_transforms('E', 'C', times)
-
-    many_live = per_call_us(many_after_insert) / times.size
+    many_live = per_call_us(_many_after_insert(buf7, times, stamps[-1])) / times.size
     row('many-stamps lookup, per stamp, after an insert on each link', many_live, pt_many,
         'pytransform3d temporal, vectorised', 'informative')
 
@@ -436,16 +442,9 @@ def kin_ros_workloads(n: int) -> list[tuple[str, object, int]]:
             ('get_latest_common_time', lambda: buf7.get_latest_common_time('E', 'C'), n)]
     rng = np.random.default_rng(4)
     times = np.sort(rng.integers(stamps[1], stamps[-2], 1000)).astype(np.int64)
-    live = [stamps[-1]]
-
-    def many_after_insert():
-        live[0] += 1000
-        for e, (p, c) in enumerate(LECTURE_EDGES):
-            buf7.set_transform_tuple(pose_at(e, 999), p, c, live[0])
-        buf7.lookup_transforms('E', 'C', times)
-
     out += [('many stamps (1000)', lambda: buf7.lookup_transforms('E', 'C', times), n // 50),
-            ('many stamps after an insert on each link', many_after_insert, n // 50)]
+            ('many stamps after an insert on each link',
+             _many_after_insert(buf7, times, stamps[-1]), n // 50)]
     bufc = TransformBuffer()
     for k in range(1, 50):
         bufc.set_transform_tuple(pose_at(k, k), f'f{k - 1}', f'f{k}', 0, static=True)
@@ -494,15 +493,10 @@ def _ros_workloads(n: int) -> list[tuple[str, object, int]]:
 
     from kin_ros.ros import Buffer
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from ros_tf import EDGES, RATE_HZ, SPAN_S, T0_NS, _make_tf
+    from ros_tf import RATE_HZ, T0_NS, _make_tf, filled_buffer
 
-    buf = Buffer()
+    buf, m = filled_buffer(Buffer)
     step = S // RATE_HZ
-    m = int(SPAN_S * RATE_HZ) + 1
-    for i in range(m):
-        for k, (p, c) in enumerate(EDGES):
-            buf.set_transform(_make_tf(TransformStamped, p, c, T0_NS + i * step, k, 0.4 * k),
-                              'bench')
     t_interp = Time(nanoseconds=T0_NS + 1_005_000_000)
     latest = Time()
     msgs = iter([_make_tf(TransformStamped, 'D', 'E', T0_NS + (m + i) * step, 3, 1.2)
