@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from typing import Any
 
 from kin_ros.commands.common import CommandError, close_names
@@ -58,6 +59,11 @@ def parameter_value_to_python(value: Any) -> Any:
     return list(v) if value.type > 5 else v
 
 
+#: Seconds before a parameter request without an answer is sent again (the requests are
+#: idempotent: a get reads, a set sets the same value again).
+RESEND_S = 2.0
+
+
 class _Params:
     """Calls of one node's parameter services from a ``CliNode``, with timeouts."""
 
@@ -73,10 +79,17 @@ class _Params:
         if not self.cli.spin_until(client.service_is_ready, self.timeout):
             raise CommandError(f"node '{self.node}' does not offer {name} (waited "
                                f'{self.timeout:g} s): it may not have parameter services')
-        future = client.call_async(request)
-        if not self.cli.spin_future(future, self.timeout):
-            raise CommandError(f"node '{self.node}' did not answer {name} within "
-                               f'{self.timeout:g} s (is it busy or blocked?)')
+        deadline = time.monotonic() + self.timeout
+        while True:
+            # A server that has not yet matched this new client's response reader drops its
+            # answer (Fast DDS: "failed to send response (timeout)"): ask again.
+            future = client.call_async(request)
+            if self.cli.spin_future(future, min(RESEND_S, max(0.0, deadline - time.monotonic()))):
+                break
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                raise CommandError(f"node '{self.node}' did not answer {name} within "
+                                   f'{self.timeout:g} s (is it busy or blocked?)')
         if future.exception() is not None:
             raise CommandError(f'calling {name} failed: {future.exception()}')
         return future.result()

@@ -16,6 +16,7 @@ import pytest
 
 from kin_ros.commands.common import (
     BwWindow,
+    CommandError,
     HzWindow,
     absolute_node_name,
     close_names,
@@ -221,3 +222,69 @@ def test_interfaces_and_command_parsers_import_without_ros():
                          timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'ok'
+
+
+class _Future:
+    def __init__(self, answer):
+        self.answer = answer
+
+    def done(self) -> bool:
+        return self.answer is not None
+
+    def exception(self):
+        return None
+
+    def result(self):
+        return self.answer
+
+
+class _DroppingClient:
+    """A service client whose first ``drops`` requests get no answer (a lost response)."""
+
+    def __init__(self, drops: int):
+        self.drops, self.sent, self.removed = drops, 0, 0
+
+    def service_is_ready(self) -> bool:
+        return True
+
+    def call_async(self, request):
+        self.sent += 1
+        return _Future(None if self.sent <= self.drops else f'answer to {request}')
+
+    def remove_pending_request(self, future) -> None:
+        self.removed += 1
+
+
+class _FakeCli:
+    def __init__(self, client):
+        self.client = client
+        self.node = self
+        self.waited: list[float] = []
+
+    def create_client(self, srv_type, name):
+        return self.client
+
+    def spin_until(self, done, timeout):
+        self.waited.append(timeout)
+        return done()
+
+    def spin_future(self, future, timeout):
+        return self.spin_until(future.done, timeout)
+
+
+def test_a_parameter_request_without_an_answer_is_sent_again_until_the_timeout(monkeypatch):
+    from kin_ros.commands import param
+    client = _DroppingClient(drops=2)
+    cli = _FakeCli(client)
+    assert param._Params(cli, '/sim', 10.0).call(None, 'get_parameters', 'get') == \
+        'answer to get'
+    assert (client.sent, client.removed) == (3, 2)
+    assert all(0 < w <= param.RESEND_S for w in cli.waited[1:])
+    # Never answered: the one-line error once the timeout has passed.
+    clock = iter(range(0, 1000, 3))
+    monkeypatch.setattr(param.time, 'monotonic', lambda: float(next(clock)))
+    silent = _DroppingClient(drops=10**6)
+    with pytest.raises(CommandError, match=r"node '/sim' did not answer /sim/get_parameters "
+                       r'within 10 s'):
+        param._Params(_FakeCli(silent), '/sim', 10.0).call(None, 'get_parameters', 'get')
+    assert 2 <= silent.sent <= 5

@@ -31,6 +31,23 @@ def wait_for(predicate, timeout: float = 10.0, period: float = 0.02) -> bool:
         time.sleep(period)
 
 
+def call_service(client, request, timeout: float = 30.0, resend: float = 2.0):
+    """Call ``client``'s service (spun elsewhere) and return the response.
+
+    Asked again every ``resend`` s without an answer: a server that has not yet matched a new
+    client's response reader drops its answer (Fast DDS logs "failed to send response
+    (timeout)"). Only for idempotent requests: a get, a set of the same value, a pause.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        future = client.call_async(request)
+        if wait_for(future.done, min(resend, max(0.0, deadline - time.monotonic()))):
+            return future.result()
+        client.remove_pending_request(future)
+        if time.monotonic() >= deadline:
+            raise AssertionError(f'{client.srv_name} did not answer within {timeout:g} s')
+
+
 class Probe:
     """A test-side node: subscribe to topics and collect what arrives."""
 

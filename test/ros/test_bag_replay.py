@@ -14,7 +14,7 @@ from std_srvs.srv import SetBool
 from kin_ros.bag import read_messages, summary
 from kin_ros.bag.reader import iter_records
 
-from conftest import wait_for
+from conftest import call_service, wait_for
 from procs import executable
 
 GOLDEN = Path(__file__).resolve().parent.parent / 'data' / 'golden_drive'
@@ -36,10 +36,9 @@ def _count(output: str, topic: str) -> int:
 def _call(node, srv_type, name, request, timeout=10.0):
     client = node.create_client(srv_type, name)
     assert client.wait_for_service(timeout_sec=timeout), f'{name} not available'
-    future = client.call_async(request)
-    assert wait_for(future.done, timeout), f'{name} did not answer'
+    response = call_service(client, request, timeout=max(timeout, 30.0))
     node.destroy_client(client)
-    return future.result()
+    return response
 
 
 def test_golden_replayed_and_rerecorded_message_for_message(spawn, tmp_path):

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
-from conftest import wait_for
+from conftest import call_service, wait_for
 from procs import executable
 from reliability_log import record
 
@@ -87,9 +87,7 @@ class ParamClient:
 
     @staticmethod
     def _call(client, request):
-        future = client.call_async(request)
-        assert wait_for(future.done, 30)
-        return future.result()
+        return call_service(client, request)
 
     def set(self, name: str, value) -> tuple[bool, str]:
         req = SetParameters.Request(parameters=[ParameterMsg(name=name, value=_value(value))])

@@ -16,7 +16,7 @@ from std_srvs.srv import Trigger
 
 from kin_ros.models import integrate, wrap_angle
 
-from conftest import wait_for
+from conftest import call_service, wait_for
 from procs import executable
 
 
@@ -86,9 +86,7 @@ def set_params(probe, node_name, **values):
     req = SetParameters.Request()
     req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
                       for k, v in values.items()]
-    future = client.call_async(req)
-    assert wait_for(future.done, timeout=20)
-    return future.result().results
+    return call_service(client, req).results
 
 
 def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
@@ -204,9 +202,8 @@ def test_drive_arc_odometry_tf_joints_timeout_params_teleport(spawn, probe):
     assert wait_for(teleported, timeout=20, period=0.2), pose_of(odoms[-1])
     client = probe.node.create_client(Trigger, '/diff_drive_sim/reset')
     assert client.wait_for_service(timeout_sec=20)
-    future = client.call_async(Trigger.Request())
-    assert wait_for(future.done, timeout=20)
-    assert future.result().success, future.result().message
+    reset = call_service(client, Trigger.Request())
+    assert reset.success, reset.message
     assert wait_for(lambda: max(abs(a - b) for a, b in zip(pose_of(odoms[-1]),
                                                              (1.0, 2.0, 0.5))) < 1e-12,
                     timeout=20)
