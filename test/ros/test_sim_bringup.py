@@ -90,15 +90,21 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
     stamps = [p.header.stamp.sec * 10 ** 9 + p.header.stamp.nanosec for p in trail.poses]
     assert stamps == sorted(stamps) and len(set(stamps)) == 20
     # Markers: footprint, wheels, and the front wheels at the Ackermann angles of phi.
-    assert wait_for(lambda: markers, timeout=20)
+    phi = math.atan(0.3 * 0.5 / 0.3)  # within the default 0.5 rad limit
+    expect = Ackermann(0.5, 0.5, 0.3).front_wheel_angles(phi)
+
+    def steered_yaws(arr) -> list[float]:
+        steered = sorted((m for m in arr if m.ns == 'steered_wheels'), key=lambda m: m.id)
+        return [2 * math.atan2(m.pose.orientation.z, m.pose.orientation.w) for m in steered]
+    # A markers message of a step that steers phi (a command late under load times out, and
+    # the car stops and straightens its wheels until the next one).
+    assert wait_for(lambda: markers and steered_yaws(markers[-1].markers) == [
+        pytest.approx(expect.left, abs=1e-9), pytest.approx(expect.right, abs=1e-9)],
+        timeout=20), [steered_yaws(m.markers) for m in list(markers)[-5:]]
     arr = markers[-1].markers
     assert {m.ns for m in arr} == {'footprint', 'wheels', 'steered_wheels'}
     assert all(m.header.frame_id == 'car1/base_link' for m in arr)
-    phi = math.atan(0.3 * 0.5 / 0.3)  # within the default 0.5 rad limit
-    expect = Ackermann(0.5, 0.5, 0.3).front_wheel_angles(phi)
     steered = sorted((m for m in arr if m.ns == 'steered_wheels'), key=lambda m: m.id)
-    yaws = [2 * math.atan2(m.pose.orientation.z, m.pose.orientation.w) for m in steered]
-    assert yaws == [pytest.approx(expect.left, abs=1e-9), pytest.approx(expect.right, abs=1e-9)]
     assert steered[0].pose.position.x == 0.5 and steered[0].pose.position.y == 0.15
     assert spawn.stop(proc) == 0, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)
