@@ -9,7 +9,7 @@ import math
 import sys
 
 from nav_msgs.msg import Odometry
-from test_commands_topic import cli, cli_all, start_sim
+from test_commands_topic import ask_until, cli_all, start_sim
 import yaml
 
 from conftest import wait_for
@@ -30,12 +30,8 @@ def test_node_list_and_info(spawn, probe):
     assert wait_for(lambda: odoms, 30.0)
     out, info, wrong = cli_all(['node', 'list'], ['node', 'info', '/cmd_node/sim'],
                                ['node', 'info', '/cmd_node/simm'])
-    # Without a daemon a list shows what it discovered in its own second or two; a loaded
-    # machine may not have shown it the simulator yet: ask again until it has.
-    for _ in range(4):
-        if '/cmd_node/sim' in out.stdout.splitlines():
-            break
-        out = cli('node', 'list')
+    # Asked again until discovery shows the simulator (see ask_until).
+    out = ask_until(out, ['node', 'list'], lambda r: '/cmd_node/sim' in r.stdout.splitlines())
     assert out.returncode == 0 and '/cmd_node/sim' in out.stdout.splitlines(), out.stdout
     assert not any(n.split('/')[-1].startswith('_') for n in out.stdout.splitlines())
     out = info

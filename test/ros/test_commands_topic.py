@@ -30,6 +30,19 @@ def cli(*args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
                           timeout=timeout)
 
 
+def ask_until(first: subprocess.CompletedProcess, args: list[str], shows,
+              timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """Run ``kin_ros ARGS`` again until ``shows(result)`` or ``timeout`` s; return the last.
+
+    Without a daemon a command sees what it discovered in its own second or two, and a loaded
+    machine may not have shown it everything yet (a node before its endpoints).
+    """
+    result, deadline = first, time.monotonic() + timeout
+    while not shows(result) and time.monotonic() < deadline:
+        result = cli(*args)
+    return result
+
+
 def cli_all(*commands: list[str], timeout: float = 120.0) -> list[subprocess.CompletedProcess]:
     """Run several ``kin_ros`` commands at once (each discovers the graph by itself)."""
     procs = [subprocess.Popen([executable('kin_ros'), *args], stdout=subprocess.PIPE,
@@ -197,26 +210,19 @@ def test_hz_bw_list_and_info(spawn, probe):
 
     listed, info, verbose = cli_all(['topic', 'list', '-t'], ['topic', 'info', '/cmd_hz/odom'],
                                     ['topic', 'info', '/cmd_hz/odom', '-v'])
-    # Without a daemon a command sees what it discovered in its own second or two, and a
-    # loaded machine may not have shown it everything yet: ask again until it has.
+    # Asked again until discovery shows what is asserted on (see ask_until).
     wanted = ['/cmd_hz/cmd_vel [geometry_msgs/msg/Twist]', '/cmd_hz/odom [nav_msgs/msg/Odometry]',
               '/cmd_hz/joint_states [sensor_msgs/msg/JointState]']
-    for _ in range(4):
-        if set(wanted) <= set(listed.stdout.splitlines()):
-            break
-        listed = cli('topic', 'list', '-t')
+    listed = ask_until(listed, ['topic', 'list', '-t'],
+                       lambda r: set(wanted) <= set(r.stdout.splitlines()))
     assert set(wanted) <= set(listed.stdout.splitlines()), listed.stdout
     expected_info = ('Type: nav_msgs/msg/Odometry\nPublisher count: 1\n'
                      'Subscription count: 2\n')   # subscribed: the probe and bw
-    for _ in range(4):     # the publisher and both subscriptions discovered
-        if info.stdout == expected_info:
-            break
-        info = cli('topic', 'info', '/cmd_hz/odom')
+    info = ask_until(info, ['topic', 'info', '/cmd_hz/odom'],
+                     lambda r: r.stdout == expected_info)
     assert info.stdout == expected_info, info.stdout
-    for _ in range(4):
-        if 'Endpoint type: PUBLISHER\n' in verbose.stdout:
-            break
-        verbose = cli('topic', 'info', '/cmd_hz/odom', '-v')
+    verbose = ask_until(verbose, ['topic', 'info', '/cmd_hz/odom', '-v'],
+                        lambda r: 'Endpoint type: PUBLISHER\n' in r.stdout)
     publisher = verbose.stdout.split('\n\n')[2]
     assert publisher.startswith('Node name: sim\nNode namespace: /cmd_hz\n'
                                 'Topic type: nav_msgs/msg/Odometry\n'), verbose.stdout
