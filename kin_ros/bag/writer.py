@@ -74,6 +74,23 @@ class _File:
     messages: int = 0
 
 
+class _AbandonOnError:
+    """``with`` around a call into the MCAP writer: an exception out of it abandons the file."""
+
+    __slots__ = ('writer',)
+
+    def __init__(self, writer: BagWriter) -> None:
+        self.writer = writer
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, value, traceback) -> bool:
+        if kind is not None:
+            self.writer._abandon()
+        return False
+
+
 def bag_paths(path: str | os.PathLike) -> tuple[Path | None, Path]:
     """Return (bag directory or None, first .mcap file) for an output path."""
     path = Path(path)
@@ -124,6 +141,7 @@ class BagWriter:
         self._closed = False
         #: An exception interrupted the MCAP writer: the file was closed as it stood.
         self.damaged = False
+        self._guard = _AbandonOnError(self)
         self._open_file(first)
 
     # -- topics ----------------------------------------------------------------------------
@@ -140,6 +158,8 @@ class BagWriter:
         with self._lock:
             if topic in self._channels:
                 return topic
+            if self._closed:
+                raise BagError('the recording is closed', self.path)
             if schema_data is None:
                 try:
                     schema = schema_for(type_name)
@@ -153,8 +173,6 @@ class BagWriter:
                 'offered_qos_profiles': dump_qos_profiles(profiles),
                 'topic_type_hash': type_hash or '',
             }
-            if self._closed:
-                raise BagError('the recording is closed', self.path)
             channel = _Channel(
                 topic=topic, schema_name=schema_name or type_name,
                 schema_encoding=schema_encoding or 'ros2msg', schema_data=schema_data,
@@ -162,11 +180,8 @@ class BagWriter:
                 type_hash=type_hash or meta.get('topic_type_hash', ''),
                 stats=TopicStats(topic, schema_name or type_name))
             self._channels[topic] = channel
-            try:
+            with self._guard:
                 self._register(channel)
-            except BaseException:
-                self._abandon()
-                raise
             return topic
 
     def _register(self, channel: _Channel) -> None:
@@ -197,7 +212,7 @@ class BagWriter:
                 return
             channel = self._channels[topic]
             current = self._files[-1]
-            try:
+            with self._guard:
                 if (self.max_bag_duration_ns or self.max_bag_size) and self._needs_split(
                         current, log_time_ns):
                     self._split()
@@ -205,9 +220,6 @@ class BagWriter:
                 self._writer.add_message(
                     channel.mcap_id, log_time_ns, data,
                     log_time_ns if publish_time_ns is None else publish_time_ns, sequence)
-            except BaseException:
-                self._abandon()
-                raise
             if current.messages == 0:
                 current.start_ns = current.end_ns = log_time_ns
             elif log_time_ns < current.start_ns:
@@ -249,11 +261,8 @@ class BagWriter:
                 self._flush(time.monotonic())
 
     def _flush(self, now: float) -> None:
-        try:
+        with self._guard:
             self._writer.flush()
-        except BaseException:
-            self._abandon()
-            raise
         self._unflushed = 0
         self._last_flush = now
 
@@ -348,11 +357,8 @@ class BagWriter:
         with self._lock:
             if self._closed:
                 return
-            try:
+            with self._guard:
                 self._finish_file()
-            except BaseException:
-                self._abandon()
-                raise
             self._closed = True
             self._write_metadata_yaml()
 

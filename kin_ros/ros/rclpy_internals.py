@@ -41,8 +41,8 @@ def drain(sub: Subscription, callback: Callable[[Any, Any], object], limit: int,
     error). Exceptions of ``callback`` propagate.
     """
     taken = 0
-    end = None if budget_s is None else time.monotonic() + budget_s
     now = time.monotonic
+    end = None if budget_s is None else now() + budget_s
     try:
         handle = sub.handle
         with handle:

@@ -32,7 +32,7 @@ otherwise what ``Spin.foreground`` or ``Spin.on_exit`` returns.
 
 from __future__ import annotations
 
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 import os
 import signal
@@ -193,7 +193,7 @@ def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
         executor.spin_once(timeout_sec=wake)
         if after_step is not None:
             after_step()
-        if _Interrupts.pending:
+        if interrupt_pending():
             raise KeyboardInterrupt
         if until is not None and until():
             return
@@ -211,13 +211,11 @@ def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
     executor = _new_executor(threads)
     for node in nodes:
         executor.add_node(node)
-    in_main_thread = threading.current_thread() is threading.main_thread()
+    # Callbacks run in this thread if it is the main one: Ctrl-C ends the loop between steps.
+    # (Deferring from another thread would hold back the main thread's KeyboardInterrupt.)
+    main = threading.current_thread() is threading.main_thread()
     try:
-        if in_main_thread:
-            # Callbacks run in this thread: Ctrl-C ends the loop between two steps.
-            with interrupts_deferred():
-                _spin_loop(executor, until, after_step, wake)
-        else:
+        with interrupts_deferred() if main else nullcontext():
             _spin_loop(executor, until, after_step, wake)
         return not executor.context.ok()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -327,7 +325,7 @@ def _spin_and_finish(spin: Spin) -> int | None:
     status: int | None = None
     ending = Ending(interrupted=True)
     try:
-        if _Interrupts.pending:   # Ctrl-C or SIGTERM came while the nodes were being built
+        if interrupt_pending():   # Ctrl-C or SIGTERM came while the nodes were being built
             pass
         elif spin.foreground is not None:
             status = _spin_beside(spin)

@@ -273,7 +273,8 @@ class TransformBuffer:
                 if lost is None:
                     if pruned := cache.prune():
                         self._drop_refs(pruned)  # tf2 prunes first, also when it then refuses
-                    refused = self._old_data(cache, child, stamp_ns, authority)
+                    refused = self._old_data(child, stamp_ns, authority,
+                                             cache.rejects(stamp_ns))
             else:  # a new frame, a new parent of a frame, or the wrong kind
                 fresh = cache is None
                 if fresh:
@@ -288,8 +289,8 @@ class TransformBuffer:
                         f'"{child}" from authority "{authority}" because "{child}" is already '
                         f'a {was} frame (from authority "{cache.authority}"); a frame is either '
                         f'static or dynamic')
-                elif not fresh and cache.rejects(stamp_ns) is not None:
-                    refused = self._old_data(cache, child, stamp_ns, authority)
+                elif not fresh and (why := cache.rejects(stamp_ns)) is not None:
+                    refused = self._old_data(child, stamp_ns, authority, why)
                 elif self._is_ancestor(child, parent):
                     refused = (
                         RejectionCode.CYCLE,
@@ -318,12 +319,11 @@ class TransformBuffer:
         return None
 
     @staticmethod
-    def _old_data(cache: DynamicCache, child: str, stamp_ns: int,
-                  authority: str) -> tuple[RejectionCode, str]:
+    def _old_data(child: str, stamp_ns: int, authority: str,
+                  why: str) -> tuple[RejectionCode, str]:
         return (RejectionCode.OLD_DATA,
                 f'TF_OLD_DATA ignoring data from the past for frame {child} at time '
-                f'{format_stamp(stamp_ns)} according to authority {authority}: '
-                f'{cache.rejects(stamp_ns)}')
+                f'{format_stamp(stamp_ns)} according to authority {authority}: {why}')
 
     def reject(self, code: RejectionCode, frame: str, text: str) -> Rejection:
         """Refuse an insert decided outside the buffer (e.g. an adapter given no message).
