@@ -18,7 +18,7 @@
 5. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
    echo node (Twist in, Twist out: the transport floor), in the same run.
 
-Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 3 minutes with 5 runs). Prints a
+Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 8 minutes with 9 runs). Prints a
 Markdown section.
 """
 
@@ -46,7 +46,7 @@ from kin_ros.process_group import stop_process_group  # noqa: E402
 QUIET_RATES = (50, 100, 200, 400)
 FLOOD_RATES = (50, 100, 200)
 #: Interleaved runs per rate and condition (the median of their ratios is the figure).
-RUNS = 5
+RUNS = 9
 #: Periods per measurement window (the p99 of 250 periods is their third-largest error).
 PERIODS = 250
 #: Seconds a resumed process runs before its window starts (its first step is a long one).

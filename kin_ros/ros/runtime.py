@@ -138,6 +138,12 @@ def interrupt_pending() -> bool:
     return _Interrupts.pending
 
 
+def _take_interrupt() -> bool:
+    """Return ``interrupt_pending()`` and forget the interrupt: it is being acted on."""
+    pending, _Interrupts.pending = _Interrupts.pending, False
+    return pending
+
+
 def init_ros(args: Sequence[str] | None = None) -> None:
     """Initialise rclpy (``args``: a full argv) with SIGINT and SIGTERM raising Ctrl-C.
 
@@ -193,7 +199,7 @@ def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
         executor.spin_once(timeout_sec=wake)
         if after_step is not None:
             after_step()
-        if interrupt_pending():
+        if _take_interrupt():
             raise KeyboardInterrupt
         if until is not None and until():
             return
@@ -325,7 +331,7 @@ def _spin_and_finish(spin: Spin) -> int | None:
     status: int | None = None
     ending = Ending(interrupted=True)
     try:
-        if interrupt_pending():   # Ctrl-C or SIGTERM came while the nodes were being built
+        if _take_interrupt():   # Ctrl-C or SIGTERM came while the nodes were being built
             pass
         elif spin.foreground is not None:
             status = _spin_beside(spin)
@@ -341,6 +347,7 @@ def _spin_and_finish(spin: Spin) -> int | None:
     if spin.on_exit is not None:
         with interrupts_deferred():   # a second Ctrl-C does not cut the finishing short
             result = spin.on_exit(ending)
+        _take_interrupt()   # ... and is not left over for a later spin in this process
         if result is not None:
             status = result
     return status

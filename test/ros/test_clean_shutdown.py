@@ -227,6 +227,36 @@ def test_ctrl_c_ends_spinning_between_callbacks_never_inside_one(spawn, tmp_path
     assert time.monotonic() - began < 10, out
 
 
+SPIN_TWICE = """
+import itertools
+from rclpy.node import Node
+from kin_ros.ros.runtime import init_ros, spin_nodes
+
+init_ros()
+node = Node('spin_twice')
+ticks = itertools.count()
+node.create_timer(0.02, lambda: next(ticks))
+print('spinning', flush=True)
+print('first', spin_nodes([node], threads=1), flush=True)
+first = next(ticks)
+print('second', spin_nodes([node], threads=1, until=lambda: next(ticks) > first + 10),
+      flush=True)
+"""
+
+
+def test_a_ctrl_c_that_ended_one_spin_does_not_end_the_next(spawn, tmp_path):
+    # The interrupt was noted for good: a library user's second spin_nodes returned at once.
+    script = tmp_path / 'spin_twice.py'
+    script.write_text(SPIN_TWICE)
+    proc = spawn([sys.executable, script])
+    assert wait_for(lambda: 'spinning' in spawn.output(proc) or proc.poll() is not None,
+                    timeout=30), spawn.output(proc)
+    assert spawn.stop(proc, signal.SIGINT, timeout=30) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    # The first spin was interrupted (True); the second ran its ten ticks (False).
+    assert 'first True' in out and 'second False' in out, out
+
+
 def test_ctrl_c_while_starting_lets_the_start_finish_and_runs_on_exit(spawn, tmp_path):
     # The recorder's node is in the graph before its start has finished; a Ctrl-C then used to
     # skip on_exit: exit 0 without finishing or reporting the recording.
