@@ -2,6 +2,6 @@
 
 - ``settings``: the ``demo:`` section of ``config/demo.yaml`` as a frozen ``DemoSettings``.
 - ``children``: start the other executables in their own process groups, end them in order.
-- ``question``: the lecture's question answered live through a ``Buffer``.
+- ``question``: where a point fixed in one frame is in another, asked live of a ``Buffer``.
 - ``report``: the summary, the frame tree as text and the pictures, from the recording.
 """

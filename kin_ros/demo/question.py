@@ -1,4 +1,4 @@
-"""The lecture's question asked live: where is a point fixed in one frame, in another.
+"""Asked live of a ``Buffer``: where is a point fixed in one frame, in another.
 
 ``LiveQuestion`` is an rclpy node with a ``kin_ros.ros.Buffer`` fed by a ``TransformListener``
 (spinning in its own thread). ``ask()`` expresses a point fixed in the ``source`` frame in the

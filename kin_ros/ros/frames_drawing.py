@@ -1,7 +1,7 @@
 """Draw coordinate frames as axes in 3D (x red, y green, z blue, labelled), for notebooks.
 
 ``plot_frames({'map': T_map_map, 'base_link': T_map_base, ...}, reference='map')`` draws every
-frame's axes at its pose in the reference frame, as the lecture's figures draw frames.
+frame's axes at its pose in the reference frame.
 ``plot_buffer_frames(buffer, 'map')`` does the same for every frame a ``Buffer`` (or core
 ``TransformBuffer``) can place in ``map``. Needs only matplotlib (no display: pass ``ax`` or
 save the returned figure).
@@ -18,7 +18,7 @@ from kin_ros.geometry import Transform
 __all__ = ['AXIS_COLOURS', 'draw_frame_axes', 'plot_frames', 'plot_buffer_frames',
            'frame_poses_in']
 
-#: Colours of the x, y and z axes (RGB = xyz, as rviz and the lecture draw them).
+#: Colours of the x, y and z axes (RGB = xyz, as rviz draws them).
 AXIS_COLOURS = ('red', 'green', 'blue')
 
 
