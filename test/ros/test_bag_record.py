@@ -16,7 +16,7 @@ from kin_ros.bag import BagWarning, buffer_from_bag, read_messages, summary, tra
 from kin_ros.bag.reader import iter_records
 from kin_ros.bag.recover import recover
 
-from conftest import wait_for
+from conftest import assert_receive_rate_follows_stamps, wait_for
 from procs import executable
 
 DATA = Path(__file__).resolve().parent.parent / 'data'
@@ -51,9 +51,8 @@ def _check_drive(path):
     np.testing.assert_allclose(traj.v, RADIUS * OMEGA)
     np.testing.assert_allclose(traj.w, OMEGA)
     # The recorded rate is the rate the publisher stamped (receive times follow send times).
+    assert_receive_rate_follows_stamps(path, '/odom')
     s = summary(path)
-    stamped_rate = (len(traj.t) - 1) / (traj.t[-1] - traj.t[0])
-    assert s.topics['/odom'].rate_hz == pytest.approx(stamped_rate, rel=0.1)
     # Every pose also went out on /tf (from the first /tf message on: with -a the recorder may
     # subscribe the two topics a few messages apart).
     tf_first = s.topics['/tf'].first_ns

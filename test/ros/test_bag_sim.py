@@ -12,7 +12,7 @@ import pytest
 
 from kin_ros.bag import buffer_from_bag, read_messages, summary, trajectory
 
-from conftest import wait_for
+from conftest import assert_receive_rate_follows_stamps, wait_for
 from procs import executable
 
 V_CMD = 0.4   # m/s
@@ -79,9 +79,9 @@ def test_recorded_drive_matches_the_command(spawn, probe, tmp_path):
     assert math.remainder(traj.yaw[last] - traj.yaw[first] - dyaw, 2 * math.pi) == \
         pytest.approx(0.0, abs=1e-6)
     # Rates: the receive-time rate equals the stamped rate; both near the sim's 50 Hz.
+    assert_receive_rate_follows_stamps(bag, '/odom')
     info = summary(bag)
     stamped_rate = (len(traj.t) - 1) / (traj.t[-1] - traj.t[0])
-    assert info.topics['/odom'].rate_hz == pytest.approx(stamped_rate, rel=0.1)
     assert stamped_rate == pytest.approx(50.0, rel=0.3)
     assert info.topics['/cmd_vel'].count > 10
     # Transforms: offline lookups reproduce the odometry poses at their stamps.
