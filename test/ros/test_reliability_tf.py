@@ -164,11 +164,16 @@ def test_ten_thousand_frames_through_the_listener(probe):
     assert wait_for(lambda: pub.get_subscription_count() >= 1, 30)
     n, t0 = 10_000, time.time_ns()
     # Batches no bigger than the subscription's keep-last depth, so that none is overwritten.
+    # The next batch waits for every frame of this one: the listener's callbacks run in two
+    # threads, so a message taken before the batch's last one may be inserted after it.
     started = time.monotonic()
     for first in range(0, n, 100):
         for i in range(first, first + 100):
             pub.publish(msg('world', f'frame_{i}', t0, (i * 0.001, 0.0, 0.0)))
-        assert wait_for(lambda f=first: buffer.core.has_frame(f'frame_{f + 99}'), 30)
+        assert wait_for(lambda f=first: all(buffer.core.has_frame(f'frame_{i}')
+                                            for i in range(f, f + 100)), 30), \
+            sorted({f'frame_{i}' for i in range(first, first + 100)}
+                   - set(buffer.core.frames()))
     elapsed = time.monotonic() - started
     assert len(buffer.core.frames()) == n + 1
     for i in (0, 1234, 9999):
