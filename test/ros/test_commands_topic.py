@@ -176,19 +176,25 @@ def test_hz_bw_list_and_info(spawn, probe):
     start_sim(spawn, 'cmd_hz', 'publish_rate:=50.0')
     odoms = probe.collect(Odometry, '/cmd_hz/odom', depth=10000)
     assert wait_for(lambda: odoms, 30.0)
-    hz = spawn([executable('kin_ros'), 'topic', 'hz', '/cmd_hz/odom'], name='hz')
+    hz = spawn([executable('kin_ros'), 'topic', 'hz', '/cmd_hz/odom', '--window', '200'],
+               name='hz')
     bw = spawn([executable('kin_ros'), 'topic', 'bw', '/cmd_hz/odom'], name='bw')
 
-    # Note the publisher's latest message the moment a report over 200+ intervals appears:
-    # the publisher's own rate over as many intervals ending there is what hz must show.
+    # Note the publisher's latest message the moment a report over a full window of 200
+    # intervals appears, 3 reports (s) after the first full one, so that the window no longer
+    # holds hz's start (while two tools start at once, hz's first messages can arrive together,
+    # 0.33 s late): the publisher's own rate over as many intervals ending there is what hz
+    # must show.
     seen = 0
+    full = 0
     report = None
     deadline = time.monotonic() + 90.0
     while report is None and time.monotonic() < deadline:
         lines = HZ_LINE.findall(spawn.output(hz))
         if len(lines) > seen:
             seen = len(lines)
-            if int(lines[-1][1]) >= 200:
+            full += int(lines[-1][1]) == 200
+            if full > 3:
                 report = (float(lines[-1][0]), int(lines[-1][1]), len(odoms) - 1)
         time.sleep(0.01)
     assert report is not None, spawn.output(hz)
