@@ -49,21 +49,23 @@ def call_service(client, request, timeout: float = 30.0, resend: float = 2.0):
             raise AssertionError(f'{client.srv_name} did not answer within {timeout:g} s')
 
 
-def assert_receive_rate_follows_stamps(path, topic: str) -> None:
-    """Assert ``bag info``'s rate of ``topic`` and that its receive times follow its stamps.
+def assert_receive_rate_follows_stamps(path, info, topic: str) -> None:
+    """Assert ``info``'s rate of ``topic`` and that its receive times follow its stamps.
+
+    ``info`` is ``summary(path)`` (``bag info``) of the recording at ``path``.
 
     The rate is the receive-time rate of the file's records: (count - 1) over the span of the
     log times, so one stall at either end of a short recording moves it (a first message
     received 318 ms late gave 57 Hz for 2.5 s of a 50 Hz publisher). The stamps are compared
     through the median period instead.
     """
-    from kin_ros.bag import summary
     from kin_ros.bag.reader import iter_records
+    from kin_ros.ros.conversions import time_msg_to_ns
 
-    records = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, log_time)
+    records = [(time_msg_to_ns(m.header.stamp), log_time)
                for _, m, log_time, _, _, _ in iter_records(path, [topic])]
     stamps, received = (np.array(v, dtype=np.int64) for v in zip(*records))
-    assert summary(path).topics[topic].rate_hz == pytest.approx(
+    assert info.topics[topic].rate_hz == pytest.approx(
         (len(received) - 1) * 1e9 / (received[-1] - received[0]), rel=1e-9)
     assert np.median(np.diff(received)) == pytest.approx(np.median(np.diff(stamps)), rel=0.1)
 

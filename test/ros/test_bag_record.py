@@ -51,8 +51,8 @@ def _check_drive(path):
     np.testing.assert_allclose(traj.v, RADIUS * OMEGA)
     np.testing.assert_allclose(traj.w, OMEGA)
     # The recorded rate is the rate the publisher stamped (receive times follow send times).
-    assert_receive_rate_follows_stamps(path, '/odom')
     s = summary(path)
+    assert_receive_rate_follows_stamps(path, s, '/odom')
     # Every pose also went out on /tf (from the first /tf message on: with -a the recorder may
     # subscribe the two topics a few messages apart).
     tf_first = s.topics['/tf'].first_ns

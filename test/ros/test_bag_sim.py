@@ -79,8 +79,8 @@ def test_recorded_drive_matches_the_command(spawn, probe, tmp_path):
     assert math.remainder(traj.yaw[last] - traj.yaw[first] - dyaw, 2 * math.pi) == \
         pytest.approx(0.0, abs=1e-6)
     # Rates: the receive-time rate equals the stamped rate; both near the sim's 50 Hz.
-    assert_receive_rate_follows_stamps(bag, '/odom')
     info = summary(bag)
+    assert_receive_rate_follows_stamps(bag, info, '/odom')
     stamped_rate = (len(traj.t) - 1) / (traj.t[-1] - traj.t[0])
     assert stamped_rate == pytest.approx(50.0, rel=0.3)
     assert info.topics['/cmd_vel'].count > 10

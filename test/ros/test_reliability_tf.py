@@ -168,12 +168,11 @@ def test_ten_thousand_frames_through_the_listener(probe):
     # threads, so a message taken before the batch's last one may be inserted after it.
     started = time.monotonic()
     for first in range(0, n, 100):
-        for i in range(first, first + 100):
-            pub.publish(msg('world', f'frame_{i}', t0, (i * 0.001, 0.0, 0.0)))
-        assert wait_for(lambda f=first: all(buffer.core.has_frame(f'frame_{i}')
-                                            for i in range(f, f + 100)), 30), \
-            sorted({f'frame_{i}' for i in range(first, first + 100)}
-                   - set(buffer.core.frames()))
+        batch = [f'frame_{i}' for i in range(first, first + 100)]
+        for i, frame in enumerate(batch, first):
+            pub.publish(msg('world', frame, t0, (i * 0.001, 0.0, 0.0)))
+        assert wait_for(lambda b=batch: all(map(buffer.core.has_frame, b)), 30), \
+            sorted(set(batch) - set(buffer.core.frames()))
     elapsed = time.monotonic() - started
     assert len(buffer.core.frames()) == n + 1
     for i in (0, 1234, 9999):

@@ -93,9 +93,12 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
     phi = math.atan(0.3 * 0.5 / 0.3)  # within the default 0.5 rad limit
     expect = Ackermann(0.5, 0.5, 0.3).front_wheel_angles(phi)
 
+    def steered_wheels(arr) -> list:
+        return sorted((m for m in arr if m.ns == 'steered_wheels'), key=lambda m: m.id)
+
     def steered_yaws(arr) -> list[float]:
-        steered = sorted((m for m in arr if m.ns == 'steered_wheels'), key=lambda m: m.id)
-        return [2 * math.atan2(m.pose.orientation.z, m.pose.orientation.w) for m in steered]
+        return [2 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
+                for m in steered_wheels(arr)]
     # A markers message of a step that steers phi (a command late under load times out, and
     # the car stops and straightens its wheels until the next one).
     assert wait_for(lambda: markers and steered_yaws(markers[-1].markers) == [
@@ -104,7 +107,7 @@ def test_two_robots_static_transforms_patterns_path_markers(spawn, probe, tmp_pa
     arr = markers[-1].markers
     assert {m.ns for m in arr} == {'footprint', 'wheels', 'steered_wheels'}
     assert all(m.header.frame_id == 'car1/base_link' for m in arr)
-    steered = sorted((m for m in arr if m.ns == 'steered_wheels'), key=lambda m: m.id)
+    steered = steered_wheels(arr)
     assert steered[0].pose.position.x == 0.5 and steered[0].pose.position.y == 0.15
     assert spawn.stop(proc) == 0, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)
