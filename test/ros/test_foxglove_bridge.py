@@ -292,17 +292,22 @@ def test_real_simulator_driven_by_cmd_vel(spawn, probe):
             assert ws.twist.twist.angular.z == pytest.approx(0.5)
         first, last = over_ws[common[0]], over_ws[common[-1]]
         assert last.pose.pose.position.x != first.pose.pose.position.x   # it drives
-        # The odom -> base_link transform on /tf matches the odometry pose of its stamp.
-        transforms = {}
-        for received in client.messages(TF_TOPIC):
-            for msg in decode_tf(received.payload).transforms:
-                if msg.child_frame_id == 'robot1/base_link':
-                    transforms[stamp_key(msg.header.stamp)] = msg
-        matched = [k for k in over_ws if k in transforms]
-        assert matched
-        for key in matched:
-            t, p = transforms[key].transform.translation, over_ws[key].pose.pose.position
-            assert transforms[key].header.frame_id == 'robot1/odom'
+        # The odom -> base_link transform on /tf matches the odometry pose of its stamp. /tf
+        # is another topic, forwarded from its own discovery on: wait until the two share
+        # stamps (a repeat run had none when 20 odometry messages had come).
+        def matched() -> list:
+            transforms = {}
+            for received in client.messages(TF_TOPIC):
+                for msg in decode_tf(received.payload).transforms:
+                    if msg.child_frame_id == 'robot1/base_link':
+                        transforms[stamp_key(msg.header.stamp)] = msg
+            odoms = {stamp_key(m.header.stamp): m for m in moving()}
+            return [(transforms[k], odoms[k]) for k in odoms if k in transforms]
+        pairs = wait_for(matched, timeout=30.0)
+        assert pairs
+        for transform, odom in pairs:
+            t, p = transform.transform.translation, odom.pose.pose.position
+            assert transform.header.frame_id == 'robot1/odom'
             assert (t.x, t.y, t.z) == pytest.approx((p.x, p.y, p.z), abs=1e-12)
         # What the 3D panel draws decodes with its advertised schema too.
         for topic in ('/robot1/path', '/robot1/markers', '/robot1/joint_states'):
