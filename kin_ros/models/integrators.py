@@ -56,11 +56,20 @@ def sinc(u):
     """Return sin(u) / u, 1 at u = 0 (unnormalised sinc), for floats or arrays."""
     if isinstance(u, float | int):
         return _sinc_scalar(float(u))
-    u = np.asarray(u, dtype=float)
-    small = np.abs(u) < _SINC_SERIES_BELOW
-    u2 = u * u
-    safe = np.where(small, 1.0, u)
-    return np.where(small, 1.0 - u2 / 6.0 + u2 * u2 / 120.0, np.sin(safe) / safe)
+    return _sinc_array(np.asarray(u, dtype=float))
+
+
+def _sinc_array(u: np.ndarray) -> np.ndarray:
+    """``sinc`` of a float array: sin(u) / u, and the series where |u| is small."""
+    flat = u.reshape(-1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        out = np.sin(flat)
+        out /= flat
+    small = np.abs(flat) < _SINC_SERIES_BELOW
+    if small.any():
+        u2 = flat[small] * flat[small]
+        out[small] = 1.0 - u2 / 6.0 + u2 * u2 / 120.0
+    return out.reshape(u.shape)
 
 
 def _check_method(method: str) -> None:
@@ -130,18 +139,29 @@ def integrate_fleet(poses: np.ndarray, v, w, dt, method: str = 'exact',
     """
     _check_method(method)
     poses = np.asarray(poses, dtype=float)
-    x, y, yaw = poses[:, 0], poses[:, 1], poses[:, 2]
-    v = np.asarray(v, dtype=float)
-    dyaw = np.asarray(w, dtype=float) * dt
-    dist, heading = _chord(yaw, v, dyaw, dt, method)
     if out is None:
         out = np.empty_like(poses)
-    new_x = x + dist * np.cos(heading)
-    new_y = y + dist * np.sin(heading)
-    new_yaw = wrap_angle(yaw + dyaw)
-    out[:, 0] = new_x
-    out[:, 1] = new_y
-    out[:, 2] = new_yaw
+    yaw = poses[:, 2]
+    dyaw = np.asarray(w, dtype=float) * dt
+    half = 0.5 * dyaw
+    # The chord of the step (see ``_chord``): length ``dist`` along ``heading``.
+    dist = np.asarray(v, dtype=float) * dt
+    if method == 'exact':
+        dist = dist * _sinc_array(np.asarray(half))
+    heading = yaw if method == 'euler' else yaw + half
+    # Column by column, each one's inputs read before it is written (``out`` may be ``poses``).
+    along = np.cos(heading)
+    along *= dist
+    np.add(poses[:, 0], along, out=out[:, 0])
+    np.sin(heading, out=along)
+    along *= dist
+    np.add(poses[:, 1], along, out=out[:, 1])
+    new_yaw = out[:, 2]
+    np.add(yaw, dyaw, out=new_yaw)
+    turns = new_yaw / _TWO_PI
+    np.round(turns, out=turns)
+    turns *= _TWO_PI
+    new_yaw -= turns
     return out
 
 

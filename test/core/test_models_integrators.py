@@ -149,6 +149,14 @@ def test_fleet_equals_loop(method):
     inplace = poses.copy()
     integrate_fleet(inplace, v, w, 0.1, method, out=inplace)
     assert np.array_equal(inplace, out)
+    # One twist for the whole fleet, a step of its own per robot (negative ones too).
+    dt = rng.uniform(-0.2, 0.2, 200)
+    dt[:10] = 0.0
+    out = integrate_fleet(poses, 0.7, 1e-6, dt, method)
+    for i in range(200):
+        p = integrate(poses[i], 0.7, 1e-6, float(dt[i]), method)
+        assert np.allclose(out[i], p, atol=1e-13, rtol=0)
+    assert np.array_equal(out[:10], integrate_fleet(poses[:10], 0.0, 0.0, 0.1, method))
 
 
 def test_bad_input_is_refused():
