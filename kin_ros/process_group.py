@@ -1,4 +1,4 @@
-"""End a child process that runs in its own session, with everything it started."""
+"""Child processes in sessions of their own: end one and its group, or lower its CPU share."""
 
 import os
 import signal
@@ -27,3 +27,20 @@ def stop_process_group(proc: subprocess.Popen, sig: int = signal.SIGINT,
     except (ProcessLookupError, PermissionError):
         pass
     return proc.wait()
+
+
+def lower_session_priority(nice: int) -> None:
+    """Run the calling process at ``nice`` (0..19) or nicer, also against other sessions.
+
+    With autogroup scheduling (``/proc/sys/kernel/sched_autogroup_enabled``, on by default in
+    most distributions) each session shares the CPU as one group whatever its processes' nice
+    values: a process alone in its session at nice 10 still takes a full share from the others.
+    Writing ``/proc/self/autogroup`` gives the session the same nice. A process that shares its
+    session with others lowers them all.
+    """
+    os.nice(max(0, nice - os.nice(0)))
+    try:
+        with open('/proc/self/autogroup', 'w') as group:
+            group.write(str(nice))
+    except OSError:
+        pass   # no autogroup scheduling here: the process's nice is all there is

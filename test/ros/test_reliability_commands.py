@@ -210,13 +210,14 @@ def test_stamped_and_unstamped_publishers_alternating_on_one_cmd_vel(spawn, prob
 
 
 FLOOD = r"""
-import os, sys, time, rclpy
+import sys, time, rclpy
 from geometry_msgs.msg import Twist
 from rclpy.qos import QoSProfile
+from kin_ros.process_group import lower_session_priority
 duration, rate, base = float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
 # Below the simulator's priority: what is measured is how the simulator copes with the flood
 # it receives, not how much of a loaded machine's CPU the flooding process takes from it.
-os.nice(10)
+lower_session_priority(10)
 rclpy.init()
 node = rclpy.create_node('cmd_flood')
 pub = node.create_publisher(Twist, 'cmd_vel', QoSProfile(depth=10))
