@@ -12,13 +12,15 @@
    100, 200 and 400 Hz, quiet and under a ``cmd_vel`` flood (the timer node then has a plain
    ``cmd_vel`` callback receiving the same flood). One shared machine swings from run to run,
    so the two are interleaved: both processes run, and the one not measured is stopped
-   (SIGSTOP) while the other is measured for a window of ``PERIODS`` periods, in the order
-   sim, floor, floor, sim, ...; each run gives one ratio sim / floor, and the figure is the
-   median of the per-run ratios over ``RUNS`` runs (``--runs N``).
+   (SIGSTOP) while the other is measured. A run is four windows of ``PERIODS / 2`` periods in
+   the order sim, floor, floor, sim (the next run floor, sim, sim, floor), so a drift of the
+   machine within the run weighs on both alike; the run's ratio is the p99 of the sim's
+   ``PERIODS`` periods over the floor's, and the figure is the median of the per-run ratios
+   over ``RUNS`` runs (``--runs N``).
 5. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
    echo node (Twist in, Twist out: the transport floor), in the same run.
 
-Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 8 minutes with 9 runs). Prints a
+Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 25 minutes with 9 runs). Prints a
 Markdown section.
 """
 
@@ -40,15 +42,16 @@ sys.path.insert(0, str(REPO))
 
 from kin_ros.dds_env import BENCH_DOMAIN_IDS, local_ros_environment  # noqa: E402
 from kin_ros.models import arc_pose, integrate, integrate_fleet  # noqa: E402
-from kin_ros.process_group import stop_process_group  # noqa: E402
+from kin_ros.process_group import lower_session_priority, stop_process_group  # noqa: E402
 
 #: Rates (Hz) of the step-timing rows, quiet and under the flood.
 QUIET_RATES = (50, 100, 200, 400)
 FLOOD_RATES = (50, 100, 200)
 #: Interleaved runs per rate and condition (the median of their ratios is the figure).
 RUNS = 9
-#: Periods per measurement window (the p99 of 250 periods is their third-largest error).
-PERIODS = 250
+#: Periods per side and run (the p99 of 1000 periods is their tenth-largest error; with 250 it
+#: was the third-largest, and one scheduler stall in a window decided the run).
+PERIODS = 1000
 #: Seconds a resumed process runs before its window starts (its first step is a long one).
 SETTLE_S = 0.4
 LATENCY_SAMPLES = 25
@@ -199,10 +202,10 @@ def _child_stamps(*topics: str) -> None:
 def _child_flood(seconds: float) -> None:
     """Publish Twist on cmd_vel as fast as possible for ``seconds``; print the rate.
 
-    At nice 10, as the reliability test's flooder: the figure is how the nodes cope with the
-    flood they receive, not how much CPU the flooder takes from them on a loaded machine.
+    At nice 10, its session too, as the reliability test's flooder: the figure is how the nodes
+    cope with the flood they receive, not how much CPU the flooder takes from them.
     """
-    os.nice(10)
+    lower_session_priority(10)
     from geometry_msgs.msg import Twist
     import rclpy
     rclpy.init()
@@ -260,10 +263,10 @@ def _child_latency(out_topic: str, in_topic: str, kind: str) -> None:
     rclpy.try_shutdown()
 
 
-def start(args: list[str], stdout=subprocess.DEVNULL) -> subprocess.Popen:
+def start(args: list[str], stdout=subprocess.DEVNULL, stdin=None) -> subprocess.Popen:
     """Start a process in its own group."""
-    return subprocess.Popen(args, stdout=stdout, stderr=subprocess.DEVNULL, text=True,
-                            start_new_session=True)
+    return subprocess.Popen(args, stdin=stdin, stdout=stdout, stderr=subprocess.DEVNULL,
+                            text=True, start_new_session=True)
 
 
 def child(*args: str) -> list[str]:
@@ -273,12 +276,15 @@ def child(*args: str) -> list[str]:
 
 
 
-def period_p99_error(stamps_ns: list[int], rate: float) -> float:
-    """Return the p99 of |period - 1/rate| / (1/rate) over consecutive stamps."""
-    if len(stamps_ns) < 10:
+def period_p99_error(windows_ns: list[list[int]], rate: float) -> float:
+    """Return the p99 of |period - 1/rate| / (1/rate) over the periods inside each window.
+
+    ``windows_ns`` holds the sorted stamps (ns) of each window; no period spans two windows.
+    """
+    periods = [np.diff(np.array(w, dtype=np.int64)) * 1e-9 for w in windows_ns if len(w) > 1]
+    if sum(len(p) for p in periods) < 10:
         return math.inf
-    periods = np.diff(np.array(stamps_ns, dtype=np.int64)) * 1e-9
-    return float(np.percentile(np.abs(periods * rate - 1.0), 99))
+    return float(np.percentile(np.abs(np.concatenate(periods) * rate - 1.0), 99))
 
 
 def _pause(proc: subprocess.Popen, stop: bool) -> None:
@@ -298,28 +304,27 @@ def interleaved(rate: float, flood: bool, runs: int) -> dict:
     sim = start([sim_exe, '--ros-args', '-p', f'publish_rate:={rate:.1f}',
                  '-p', 'cmd_vel_timeout:=0.0'])
     floor = start([sys.executable, '-c', FLOOR_TIMER, str(rate)])
-    rec = subprocess.Popen(child('stamps', 'odom', 'floor_odom'), stdin=subprocess.PIPE,
-                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                           start_new_session=True)
-    window_s = PERIODS / rate
+    rec = start(child('stamps', 'odom', 'floor_odom'), stdout=subprocess.PIPE,
+                stdin=subprocess.PIPE)
+    window_s = PERIODS / 2 / rate
     flooder = None
-    windows: list[tuple[int, int, int]] = []   # (0 = sim / 1 = floor, t0 ns, t1 ns)
+    windows: list[tuple[int, int, int, int]] = []   # (run, 0 = sim / 1 = floor, t0, t1 ns)
     try:
         if rec.stdout.readline().strip() != 'ready':
             return {}
         if flood:
-            seconds = runs * 2 * (window_s + SETTLE_S) + 3.0
+            seconds = runs * 4 * (window_s + SETTLE_S) + 3.0
             flooder = start(child('flood', f'{seconds:.1f}'), stdout=subprocess.PIPE)
             time.sleep(1.0)   # the flood reaches both subscribers
         procs = (sim, floor)
         for run in range(runs):
-            for who in ((0, 1) if run % 2 == 0 else (1, 0)):
+            for who in ((0, 1, 1, 0) if run % 2 == 0 else (1, 0, 0, 1)):
                 _pause(procs[1 - who], True)
                 _pause(procs[who], False)
                 time.sleep(SETTLE_S)
                 t0 = time.time_ns()
                 time.sleep(window_s)
-                windows.append((who, t0, time.time_ns()))
+                windows.append((run, who, t0, time.time_ns()))
         for proc in procs:
             _pause(proc, False)
         flood_rate = 0.0
@@ -333,16 +338,23 @@ def interleaved(rate: float, flood: bool, runs: int) -> dict:
         for proc in [p for p in (flooder, rec, sim, floor) if p is not None]:
             stop_process_group(proc)
     # A window counts when the recorder saw it whole: no message reported lost until 1 s after
-    # it, and at least half the periods (else the recorder, not the node, was starved).
-    errors: list[list[float]] = [[], []]
-    for who, t0, t1 in windows:
-        stamps = sorted(t for k, t in records if k == who and t0 <= t <= t1)
+    # it, and at least half the periods (else the recorder, not the node, was starved). A run
+    # counts when all four of its windows do.
+    stamps: dict[tuple[int, int], list[list[int]]] = {}
+    broken: set[int] = set()
+    for run, who, t0, t1 in windows:
+        got = sorted(t for k, t in records if k == who and t0 <= t <= t1)
         lost = any(k == -1 - who and t0 <= t <= t1 + 1_000_000_000 for k, t in records)
-        whole = not lost and len(stamps) >= 0.5 * (t1 - t0) * 1e-9 * rate
-        errors[who].append(period_p99_error(stamps, rate) if whole else math.nan)
-    ratios = [a / b for a, b in zip(*errors) if a == a and b == b and b > 0]
-    return {'sim': [e for e in errors[0] if e == e], 'floor': [e for e in errors[1] if e == e],
-            'ratios': ratios, 'flood': flood_rate, 'runs': runs}
+        if lost or len(got) < 0.5 * (t1 - t0) * 1e-9 * rate:
+            broken.add(run)
+        stamps.setdefault((run, who), []).append(got)
+    errors: list[list[float]] = [[], []]
+    for run in sorted({run for run, _ in stamps} - broken):
+        for who in (0, 1):
+            errors[who].append(period_p99_error(stamps[run, who], rate))
+    ratios = [a / b for a, b in zip(*errors) if b > 0]
+    return {'sim': errors[0], 'floor': errors[1], 'ratios': ratios, 'flood': flood_rate,
+            'runs': runs}
 
 
 def timing_rows(runs: int) -> list[list[str]]:
@@ -466,10 +478,10 @@ def main() -> int:
     print()
     print('Models: constant turn v = 1 m/s, w = 0.5 rad/s for 100 s; fleet of 1e5 random '
           'robots. Nodes: `diff_drive_sim` processes over loopback DDS (fastrtps), periods '
-          "from odometry stamps (the simulator's measured steps) in windows of "
-          f'{PERIODS} periods, the simulator and the timer node interleaved (the other one '
-          'stopped) and the median of the per-run ratios; latency to the first `odom` '
-          'carrying a new command.')
+          "from odometry stamps (the simulator's measured steps); each run measures "
+          f'{PERIODS} periods of each in four windows (sim, timer node, timer node, sim; the '
+          'other one stopped), and the figure is the median of the per-run ratios; latency '
+          'to the first `odom` carrying a new command.')
     print()
     print('| measure | kin_ros | peer or floor | ratio | goal |')
     print('|---|---|---|---|---|')
