@@ -36,12 +36,17 @@ class Pose2D(NamedTuple):
     yaw: float
 
 
-def wrap_angle(angle):
-    """Wrap an angle (radians, float or array) into [-pi, pi]."""
+def wrap_angle(angle, out: np.ndarray | None = None):
+    """Wrap an angle (radians, float or array) into [-pi, pi].
+
+    With an array, ``out`` (which may be ``angle`` itself) receives the result.
+    """
     if isinstance(angle, float | int):
         return math.remainder(angle, _TWO_PI)
     angle = np.asarray(angle, dtype=float)
-    return angle - _TWO_PI * np.round(angle / _TWO_PI)
+    turns = np.round(angle / _TWO_PI)
+    turns *= _TWO_PI
+    return np.subtract(angle, turns, out=out)
 
 
 def _sinc_scalar(u: float) -> float:
@@ -143,12 +148,7 @@ def integrate_fleet(poses: np.ndarray, v, w, dt, method: str = 'exact',
         out = np.empty_like(poses)
     yaw = poses[:, 2]
     dyaw = np.asarray(w, dtype=float) * dt
-    half = 0.5 * dyaw
-    # The chord of the step (see ``_chord``): length ``dist`` along ``heading``.
-    dist = np.asarray(v, dtype=float) * dt
-    if method == 'exact':
-        dist = dist * _sinc_array(np.asarray(half))
-    heading = yaw if method == 'euler' else yaw + half
+    dist, heading = _chord(yaw, np.asarray(v, dtype=float), dyaw, dt, method)
     # Column by column, each one's inputs read before it is written (``out`` may be ``poses``).
     along = np.cos(heading)
     along *= dist
@@ -156,12 +156,8 @@ def integrate_fleet(poses: np.ndarray, v, w, dt, method: str = 'exact',
     np.sin(heading, out=along)
     along *= dist
     np.add(poses[:, 1], along, out=out[:, 1])
-    new_yaw = out[:, 2]
-    np.add(yaw, dyaw, out=new_yaw)
-    turns = new_yaw / _TWO_PI
-    np.round(turns, out=turns)
-    turns *= _TWO_PI
-    new_yaw -= turns
+    np.add(yaw, dyaw, out=out[:, 2])
+    wrap_angle(out[:, 2], out=out[:, 2])
     return out
 
 

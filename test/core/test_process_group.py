@@ -30,6 +30,14 @@ def test_lower_session_priority_lowers_the_process_and_its_session():
     assert AUTOGROUP.read_text() == before   # this session is not the child's
 
 
+def ended(pid: int) -> bool:
+    """Return True when ``pid`` has exited (gone, or a zombie nobody has reaped yet)."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] == 'Z'
+    except FileNotFoundError:
+        return True
+
+
 def test_stop_process_group_ends_the_child_and_what_it_started():
     child = subprocess.Popen(
         [sys.executable, '-c', 'import subprocess, time\n'
@@ -39,11 +47,9 @@ def test_stop_process_group_ends_the_child_and_what_it_started():
         grandchild = int(child.stdout.readline())
         assert stop_process_group(child, timeout=5.0) != 0
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and Path(f'/proc/{grandchild}').exists() \
-                and 'Z' not in Path(f'/proc/{grandchild}/stat').read_text().split()[2]:
+        while not ended(grandchild) and time.monotonic() < deadline:
             time.sleep(0.05)
-        stat = Path(f'/proc/{grandchild}/stat')
-        assert not stat.exists() or stat.read_text().split()[2] == 'Z'
+        assert ended(grandchild)
     finally:
         if child.poll() is None:
             os.killpg(child.pid, 9)
