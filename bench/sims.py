@@ -16,12 +16,16 @@
    the order sim, floor, floor, sim (the next run floor, sim, sim, floor), so a drift of the
    machine within the run weighs on both alike; the run's ratio is the p99 of the sim's
    ``PERIODS`` periods over the floor's, and the figure is the median of the per-run ratios
-   over ``RUNS`` runs (``--runs N``).
+   over ``RUNS`` runs (``--runs N``). A second set of rows (50, 100 and 200 Hz) runs the
+   simulator with ``realtime_priority`` ``REALTIME_PRIORITY`` (``--realtime-priority P``; 0
+   skips the set), its stepping thread under SCHED_FIFO, the timer node as before;
+   ``--equal-priority`` prints only the flood rows with both at SCHED_FIFO P.
 5. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
    echo node (Twist in, Twist out: the transport floor), in the same run.
 
-Run: ``.venv/bin/python bench/sims.py [--runs N]`` (about 25 minutes with 9 runs). Prints a
-Markdown section.
+Run: ``.venv/bin/python bench/sims.py [--runs N] [--realtime-priority P] [--equal-priority]``
+(about 50 minutes with 9 runs; SCHED_FIFO needs root or ``ulimit -r``). Prints a Markdown
+section.
 """
 
 import json
@@ -55,6 +59,9 @@ PERIODS = 1000
 #: Seconds a resumed process runs before its window starts (its first step is a long one).
 SETTLE_S = 0.4
 LATENCY_SAMPLES = 25
+#: The simulator's ``realtime_priority`` in the second set of timing rows (0: no second set);
+#: ros2_control's controller_manager steps at 50 by default.
+REALTIME_PRIORITY = 50
 
 FLOOR_TIMER = """
 import sys, rclpy
@@ -68,6 +75,9 @@ def tick():
     m.header.stamp = node.get_clock().now().to_msg()
     pub.publish(m)
 node.create_timer(1.0 / float(sys.argv[1]), tick)
+if int(sys.argv[2]):   # SCHED_FIFO for the spinning (main) thread, as the simulator's option
+    import os
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(sys.argv[2])))
 # Also take cmd_vel, as a plain rclpy node does: one callback per message (none when quiet).
 from geometry_msgs.msg import Twist
 node.create_subscription(Twist, 'cmd_vel', lambda m: None, 10)
@@ -295,15 +305,18 @@ def _pause(proc: subprocess.Popen, stop: bool) -> None:
         pass
 
 
-def interleaved(rate: float, flood: bool, runs: int) -> dict:
+def interleaved(rate: float, flood: bool, runs: int, sim_priority: int = 0,
+                floor_priority: int = 0) -> dict:
     """Measure the simulator and the floor node in alternating windows at ``rate`` Hz.
 
-    Returns per-run p99 errors of both, their ratios, and the flood's rate (msg/s).
+    ``sim_priority`` is the simulator's ``realtime_priority``, ``floor_priority`` the same for
+    the floor node (0: normal scheduling). Returns per-run p99 errors of both, their ratios,
+    and the flood's rate (msg/s).
     """
     sim_exe = str(Path(sys.executable).parent / 'diff_drive_sim')
     sim = start([sim_exe, '--ros-args', '-p', f'publish_rate:={rate:.1f}',
-                 '-p', 'cmd_vel_timeout:=0.0'])
-    floor = start([sys.executable, '-c', FLOOR_TIMER, str(rate)])
+                 '-p', 'cmd_vel_timeout:=0.0', '-p', f'realtime_priority:={sim_priority}'])
+    floor = start([sys.executable, '-c', FLOOR_TIMER, str(rate), str(floor_priority)])
     rec = start(child('stamps', 'odom', 'floor_odom'), stdout=subprocess.PIPE,
                 stdin=subprocess.PIPE)
     window_s = PERIODS / 2 / rate
@@ -357,13 +370,19 @@ def interleaved(rate: float, flood: bool, runs: int) -> dict:
             'runs': runs}
 
 
-def timing_rows(runs: int) -> list[list[str]]:
-    """P99 period error of the simulator beside the bare timer node, interleaved runs."""
+def timing_rows(runs: int, sim_priority: int = 0, floor_priority: int = 0,
+                quiet_rates: tuple[int, ...] = QUIET_RATES) -> list[list[str]]:
+    """P99 period error of the simulator beside the bare timer node, interleaved runs.
+
+    ``sim_priority``/``floor_priority``: SCHED_FIFO priority of each (0: normal scheduling).
+    """
     rows = []
     held = {0: 0, 1: 0}
-    for flood, rates in ((False, QUIET_RATES), (True, FLOOD_RATES)):
+    sim_name = f'diff_drive_sim, realtime_priority {sim_priority}: ' if sim_priority else ''
+    floor_fifo = f' at SCHED_FIFO {floor_priority}' if floor_priority else ''
+    for flood, rates in ((False, quiet_rates), (True, FLOOD_RATES)):
         for rate in rates:
-            got = interleaved(rate, flood, runs)
+            got = interleaved(rate, flood, runs, sim_priority, floor_priority)
             if not got or not got['ratios']:
                 rows.append([f'p99 period error @ {rate} Hz' + (' (flood)' if flood else ''),
                              'no data', '-', '-', '-'])
@@ -375,12 +394,14 @@ def timing_rows(runs: int) -> list[list[str]]:
                 held[1] = rate if floor < 0.1 else held[1]
             where = (f' under a cmd_vel flood ({got["flood"]:.0f} msg/s)' if flood else '')
             peer = ('rclpy timer node with a cmd_vel callback, same flood' if flood
-                    else 'rclpy timer node')
-            rows.append([f'p99 period error @ {rate} Hz{where}, median of '
+                    else 'rclpy timer node') + floor_fifo
+            rows.append([f'{sim_name}p99 period error @ {rate} Hz{where}, median of '
                          f'{len(got["ratios"])} interleaved runs', f'{sim * 100:.1f} %',
                          f'{peer}: {floor * 100:.1f} %',
                          f'{ratio:.2f} (runs {min(got["ratios"]):.2f}..'
                          f'{max(got["ratios"]):.2f})', '<= 1.5'])
+    if sim_priority or floor_priority or quiet_rates != QUIET_RATES:
+        return rows
     rows.insert(0, [f'highest publish_rate of {list(QUIET_RATES)} with median p99 period '
                     'error < 10 %', f'{held[0]} Hz', f'rclpy timer node: {held[1]} Hz',
                     f'{held[0] / held[1]:.2f}' if held[1] else '-', '>= 200 Hz'])
@@ -467,13 +488,21 @@ def main() -> int:
         else:
             _child_latency(*args)
         return 0
-    runs = RUNS
-    if '--runs' in sys.argv:
-        runs = int(sys.argv[sys.argv.index('--runs') + 1])
+    def option(name: str, default: int) -> int:
+        return int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else default
+
+    runs = option('--runs', RUNS)
+    priority = option('--realtime-priority', REALTIME_PRIORITY)
     local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
-    rows = integrator_rows() + fleet_rows() + step_rows()
-    rows += timing_rows(runs)
-    rows += latency_rows()
+    if '--equal-priority' in sys.argv:
+        # Only the flood rows with both the simulator and the timer node at SCHED_FIFO.
+        rows = timing_rows(runs, priority, priority, quiet_rates=())
+    else:
+        rows = integrator_rows() + fleet_rows() + step_rows()
+        rows += timing_rows(runs)
+        if priority:
+            rows += timing_rows(runs, priority, quiet_rates=QUIET_RATES[:3])
+        rows += latency_rows()
     print('## Sims')
     print()
     print('Models: constant turn v = 1 m/s, w = 0.5 rad/s for 100 s; fleet of 1e5 random '

@@ -10,6 +10,7 @@
     cmd_mode: yaw_rate                    # yaw_rate | steering_angle (meaning of angular.z)
     publish_rate: 50.0
     integration: exact
+    realtime_priority: 0
     cmd_vel_timeout: 0.5
     use_stamped_vel: false
     enable_odom_tf: true

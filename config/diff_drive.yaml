@@ -9,6 +9,7 @@
     wheel_separation_multiplier: 1.0      # > 1: skid steer (effective track)
     publish_rate: 50.0                    # Hz (wall clock)
     integration: exact                    # exact | rk2 | euler
+    realtime_priority: 0                  # 1..99: SCHED_FIFO stepping (root or ulimit -r)
     cmd_vel_timeout: 0.5                  # s; 0 disables
     use_stamped_vel: false                # true: cmd_vel is geometry_msgs/TwistStamped
     enable_odom_tf: true                  # odom -> base_link on /tf

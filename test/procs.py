@@ -66,3 +66,31 @@ class Spawner:
             reports.append(f'--- {" ".join(map(str, proc.args))} (exit {proc.returncode})\n'
                            + log.read_text(errors='replace')[-4000:])
         return reports
+
+
+#: CAP_SYS_NICE's bit in /proc/PID/status's capability masks.
+CAP_SYS_NICE = 23
+
+
+def has_sys_nice() -> bool:
+    """Whether this process has CAP_SYS_NICE in its effective set (root has)."""
+    with open('/proc/self/status', encoding='ascii') as f:
+        caps = dict(line.split(':', 1) for line in f if line.startswith('Cap'))
+    return bool(int(caps['CapEff'], 16) >> CAP_SYS_NICE & 1)
+
+
+def fifo_allowed(priority: int) -> bool:
+    """Whether a process started by this one may use SCHED_FIFO at ``priority``.
+
+    Linux allows it with CAP_SYS_NICE or an rtprio limit (``ulimit -r``) >= ``priority``.
+    """
+    import resource
+    soft, _hard = resource.getrlimit(resource.RLIMIT_RTPRIO)
+    return has_sys_nice() or soft == resource.RLIM_INFINITY or soft >= priority
+
+
+def without_fifo(args: list[str]) -> list[str]:
+    """Return ``args`` run with rtprio limit 0 and, if this process has it, no CAP_SYS_NICE."""
+    drop = ['setpriv', '--bounding-set', '-sys_nice', '--inh-caps', '-sys_nice', '--'] \
+        if has_sys_nice() else []
+    return ['prlimit', '--rtprio=0', '--', *drop, *args]

@@ -179,6 +179,10 @@ COMMON_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('publish_rate', 50.0, 'simulation steps and odometry messages per wall-clock '
               'second', 1.0, 1000.0, read_only=True, unit='Hz'),
     ParamSpec('integration', 'exact', 'pose integrator of odom', choices=METHODS),
+    ParamSpec('realtime_priority', 0, 'SCHED_FIFO priority of the thread that steps, for '
+              "steady periods on a busy machine (as ros2_control's thread_priority); 0 = "
+              'normal scheduling. Needs CAP_SYS_NICE or ulimit -r >= it, else a warning and '
+              'normal scheduling', 0, 99, read_only=True),
     ParamSpec('cmd_vel_timeout', 0.5, 'brake to zero (through the deceleration limits) when '
               'no command came for this long; 0 disables', 0.0, 3600.0, unit='s'),
     ParamSpec('use_stamped_vel', False, 'subscribe geometry_msgs/TwistStamped instead of '
@@ -330,10 +334,12 @@ class CommonConfig:
     """Validated values of the parameters every simulator has (see ``COMMON_PARAMETERS``).
 
     ``motion`` is what the pure simulator receives; the rest is the node's wiring: frame
-    names (prefixed), covariance diagonals, clock, path and markers.
+    names (prefixed), covariance diagonals, clock, path, markers and the stepping thread's
+    real-time priority (0: normal scheduling).
     """
 
     publish_rate: float
+    realtime_priority: int
     use_stamped_vel: bool
     enable_odom_tf: bool
     odom_frame: str
@@ -366,7 +372,8 @@ class CommonConfig:
             angular=_limits('angular.z', v), slip_stddev=v['odom_noise.slip_stddev'],
             noise_seed=v['odom_noise.seed'])
         return cls(
-            publish_rate=v['publish_rate'], use_stamped_vel=v['use_stamped_vel'],
+            publish_rate=v['publish_rate'], realtime_priority=v['realtime_priority'],
+            use_stamped_vel=v['use_stamped_vel'],
             enable_odom_tf=v['enable_odom_tf'], odom_frame=prefix + odom.lstrip('/'),
             base_frame=prefix + base.lstrip('/'), prefix=prefix,
             pose_covariance=v['pose_covariance_diagonal'],

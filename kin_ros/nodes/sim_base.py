@@ -12,7 +12,9 @@ A flood of commands cannot delay the step: the executor never runs the ``cmd_vel
 subscription (its callback group never executes, so it is not even in the wait set); each
 step takes the queued commands itself (at most ``CMD_DEPTH``, keep-last: DDS drops the older
 ones without Python seeing them), so the Python work per step is bounded whatever the
-command rate.
+command rate. Between steps the node sleeps; on a busy machine the kernel may wake it late.
+With ``realtime_priority`` > 0 each thread that runs a step runs under ``SCHED_FIFO``
+(``kin_ros.realtime``), and a woken step preempts the normal threads.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from kin_ros.models.sim_config import (
     ParamSpec,
     frame_prefix,
 )
+from kin_ros.realtime import RealtimeStepper
 from kin_ros.ros import TransformBroadcaster
 from kin_ros.ros.conversions import (
     clock_msg,
@@ -170,6 +173,7 @@ class VehicleSim(Node):
         self._path: deque = deque(maxlen=c.path_length)
         self._path_last: tuple[float, float, float] | None = None
         self._build_messages()
+        self._realtime = RealtimeStepper(c.realtime_priority)
 
         qos = QoSProfile(depth=10)
         self._sim_group = MutuallyExclusiveCallbackGroup()
@@ -304,6 +308,10 @@ class VehicleSim(Node):
 
     # The simulation step.
     def _step(self) -> None:
+        entered = self._realtime.enter()   # once per thread: SCHED_FIFO if asked for
+        if entered is not None:
+            ok, text = entered
+            (self.get_logger().info if ok else self.get_logger().warning)(text)
         try:
             self._step_once()
         except Exception:

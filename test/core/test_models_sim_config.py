@@ -149,7 +149,7 @@ def _readme_rows():
 
 def test_readme_parameter_summary_agrees_with_the_specs():
     rows = list(_readme_rows())
-    assert len(rows) == 14, [r[1:] for r in rows]  # the rows that name one parameter
+    assert len(rows) == 15, [r[1:] for r in rows]  # the rows that name one parameter
     for table, name, type_name, default, bounds in rows:
         spec = table[name]
         assert type_name == spec.type_name, name
