@@ -248,13 +248,13 @@ class TransformListener:
                                          ClockChange.ROS_TIME_DEACTIVATED)
         if jump.delta.nanoseconds >= 0 and not switched:
             return
-        self.jumps_back += 1
         what = 'the clock source changed' if switched else (
             f'detected jump back in time of {-jump.delta.nanoseconds * 1e-9:.3f} s')
         self.node.get_logger().warning(
             f'{what[0].upper()}{what[1:]}: clearing the transform buffer (dynamic transforms; '
             'static ones kept)')
         self._buffer.clear()
+        self.jumps_back += 1   # last: a reader that sees the count sees the jump handled
 
     def _feed(self) -> bool:
         """Take waiting messages in a blocked waiter's thread when no other thread would.

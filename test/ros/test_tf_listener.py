@@ -112,10 +112,11 @@ def test_clock_jump_back_clears_dynamic_but_keeps_static(probe, capfd):
     assert wait_for(lambda: buffer.can_transform('base_link', 'laser', Time()), 20)
     assert wait_for(lambda: at(5.0), 20)     # the simulation restarted
     assert wait_for(lambda: listener.jumps_back > jumps_before, 30)
-    # The warning says so (rclpy logs to the process's stderr).
-    err = []
-    assert wait_for(lambda: err.append(capfd.readouterr().err) or
-                    'jump back in time of 95.000 s: clearing' in ''.join(err), 20), err
+    # The warning says so (rclpy logs to the process's stderr; the listener counts the jump
+    # after logging it). Read once: each read truncates the capture, and a write from another
+    # thread between the read and the truncation would be lost.
+    err = capfd.readouterr().err
+    assert 'jump back in time of 95.000 s: clearing' in err, err
     assert not buffer.can_transform('odom', 'base_link', Time())
     assert buffer.lookup_transform('base_link', 'laser', Time()).transform.translation.z == 1.0
     # New data at the new time is accepted (it would be "old data" without the clear).
