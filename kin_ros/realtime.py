@@ -20,6 +20,13 @@ __all__ = ['FIFO_PRIORITY_RANGE', 'use_fifo_scheduling', 'thread_scheduling',
 FIFO_PRIORITY_RANGE = (1, 99)
 
 
+def _check_priority(priority: int, what: str, off: str = '') -> None:
+    """Raise ValueError unless ``priority`` is in ``FIFO_PRIORITY_RANGE``."""
+    low, high = FIFO_PRIORITY_RANGE
+    if not low <= priority <= high:
+        raise ValueError(f'{what} must be {off}in [{low}, {high}], not {priority}')
+
+
 def use_fifo_scheduling(priority: int) -> None:
     """Run the calling thread under ``SCHED_FIFO`` at ``priority`` (1..99).
 
@@ -27,9 +34,7 @@ def use_fifo_scheduling(priority: int) -> None:
     ``CAP_SYS_NICE`` or a high enough rtprio limit) when the kernel refuses; the thread's
     scheduling is then unchanged.
     """
-    low, high = FIFO_PRIORITY_RANGE
-    if not low <= priority <= high:
-        raise ValueError(f'SCHED_FIFO priority must be in [{low}, {high}], not {priority}')
+    _check_priority(priority, 'SCHED_FIFO priority')
     os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
 
@@ -59,10 +64,7 @@ class RealtimeStepper:
     def __init__(self, priority: int) -> None:
         """``priority``: 0 for normal scheduling (``enter`` does nothing), else 1..99."""
         if priority:
-            low, high = FIFO_PRIORITY_RANGE
-            if not low <= priority <= high:
-                raise ValueError(f'realtime priority must be 0 or in [{low}, {high}], '
-                                 f'not {priority}')
+            _check_priority(priority, 'realtime priority', off='0 or ')
         self.priority = priority
         self._thread = threading.local()   # .entered: this thread was handled
         self._refused = False
