@@ -56,17 +56,24 @@ def assert_receive_rate_follows_stamps(path, info, topic: str) -> None:
 
     The rate is the receive-time rate of the file's records: (count - 1) over the span of the
     log times, so one stall at either end of a short recording moves it (a first message
-    received 318 ms late gave 57 Hz for 2.5 s of a 50 Hz publisher). The stamps are compared
+    received 318 ms late gave 57 Hz for 2.5 s of a 50 Hz publisher). A topic that covers
+    less than 1 s (or a tenth of the recording) reads as count over the recording's span (a
+    recording cut by SIGKILL kept 0.95 s of /odom: 51.3 Hz, not 50.3). The stamps are compared
     through the median period instead.
     """
     from kin_ros.bag.reader import iter_records
     from kin_ros.ros.conversions import time_msg_to_ns
 
+    everything = [t for _, _, t, _, _, _ in iter_records(path, None, raw=True)]
     records = [(time_msg_to_ns(m.header.stamp), log_time)
                for _, m, log_time, _, _, _ in iter_records(path, [topic])]
     stamps, received = (np.array(v, dtype=np.int64) for v in zip(*records))
-    assert info.topics[topic].rate_hz == pytest.approx(
-        (len(received) - 1) * 1e9 / (received[-1] - received[0]), rel=1e-9)
+    span, bag_span = received[-1] - received[0], max(everything) - min(everything)
+    if span >= max(0.1 * bag_span, 1e9):
+        expected = (len(received) - 1) * 1e9 / span
+    else:
+        expected = len(received) * 1e9 / bag_span
+    assert info.topics[topic].rate_hz == pytest.approx(expected, rel=1e-9)
     assert np.median(np.diff(received)) == pytest.approx(np.median(np.diff(stamps)), rel=0.1)
 
 
