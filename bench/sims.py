@@ -19,11 +19,13 @@
    over ``RUNS`` runs (``--runs N``). A second set of rows (50, 100 and 200 Hz) runs the
    simulator with ``realtime_priority`` ``REALTIME_PRIORITY`` (``--realtime-priority P``; 0
    skips the set), its stepping thread under SCHED_FIFO, the timer node as before;
-   ``--equal-priority`` prints only the flood rows with both at SCHED_FIFO P.
+   ``--equal-priority`` prints only the flood rows with both at SCHED_FIFO P, and
+   ``--timing-only`` only the first set (normal scheduling, about 24 minutes).
 5. Latency: ``cmd_vel`` publication to the first ``odom`` that carries it, beside an rclpy
    echo node (Twist in, Twist out: the transport floor), in the same run.
 
-Run: ``.venv/bin/python bench/sims.py [--runs N] [--realtime-priority P] [--equal-priority]``
+Run: ``.venv/bin/python bench/sims.py [--runs N] [--realtime-priority P] [--equal-priority |
+--timing-only]``
 (about 50 minutes with 9 runs; SCHED_FIFO needs root or ``ulimit -r``). Prints a Markdown
 section.
 """
@@ -497,6 +499,9 @@ def main() -> int:
     if '--equal-priority' in sys.argv:
         # Only the flood rows with both the simulator and the timer node at SCHED_FIFO.
         rows = timing_rows(runs, priority, priority, quiet_rates=())
+    elif '--timing-only' in sys.argv:
+        # Only the timing rows at normal scheduling (quiet and flood, about 24 minutes).
+        rows = timing_rows(runs)
     else:
         rows = integrator_rows() + fleet_rows() + step_rows()
         rows += timing_rows(runs)
