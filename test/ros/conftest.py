@@ -61,18 +61,19 @@ def assert_receive_rate_follows_stamps(path, info, topic: str) -> None:
     recording cut by SIGKILL kept 0.95 s of /odom: 51.3 Hz, not 50.3). The stamps are compared
     through the median period instead.
     """
-    from kin_ros.bag.reader import iter_records
+    from dataclasses import replace
+
+    from kin_ros.bag.reader import _mean_rate_hz, iter_records
     from kin_ros.ros.conversions import time_msg_to_ns
 
     everything = [t for _, _, t, _, _, _ in iter_records(path, None, raw=True)]
     records = [(time_msg_to_ns(m.header.stamp), log_time)
                for _, m, log_time, _, _, _ in iter_records(path, [topic])]
     stamps, received = (np.array(v, dtype=np.int64) for v in zip(*records))
-    span, bag_span = received[-1] - received[0], max(everything) - min(everything)
-    if span >= max(0.1 * bag_span, 1e9):
-        expected = (len(received) - 1) * 1e9 / span
-    else:
-        expected = len(received) * 1e9 / bag_span
+    # bag info's rule (tested on its own in test_bag_files) on what the records say.
+    from_records = replace(info.topics[topic], count=len(received),
+                           first_ns=int(received[0]), last_ns=int(received[-1]))
+    expected = _mean_rate_hz(from_records, max(everything) - min(everything))
     assert info.topics[topic].rate_hz == pytest.approx(expected, rel=1e-9)
     assert np.median(np.diff(received)) == pytest.approx(np.median(np.diff(stamps)), rel=0.1)
 
