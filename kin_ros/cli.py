@@ -22,14 +22,7 @@ from kin_ros.arguments import ArgumentParser
 from kin_ros.commands import ROS2_COMMANDS
 from kin_ros.commands.common import CommandError
 from kin_ros.nodes import bag_verbs
-
-
-def _human_size(n: float) -> str:
-    for unit in ('B', 'KiB', 'MiB', 'GiB', 'TiB'):
-        if n < 1024 or unit == 'TiB':
-            return f'{n:.0f} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
-        n /= 1024
-    return f'{n:.1f} TiB'
+from kin_ros.units import format_bytes
 
 
 def _stamp(ns: int) -> str:
@@ -52,7 +45,7 @@ def format_info(path: str, verify: bool = False, max_chunk_mb: float | None = No
     for i, f in enumerate(s.files):
         lines.append(f'{label if i == 0 else "":<19}{f.name}')
     lines += [
-        f'{"Bag size:":<19}{_human_size(s.size_bytes)}',
+        f'{"Bag size:":<19}{format_bytes(s.size_bytes)}',
         f'{"Storage id:":<19}mcap',
         f'{"ROS Distro:":<19}{meta.get("ros_distro") or s.ros_distro or "unknown"}',
         f'{"Duration:":<19}{s.duration_ns / 1e9:.9f}s',

@@ -38,6 +38,7 @@ from kin_ros.interfaces.qos import adapt_to_offers
 from kin_ros.interfaces.types import message_class
 from kin_ros.ros.rclpy_internals import drain
 from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
+from kin_ros.units import format_bytes
 
 __all__ = ['RECORD_FAILURES', 'RecordConfig', 'McapRecorder', 'parse_command_line', 'main',
            'start_recording']
@@ -256,9 +257,9 @@ class McapRecorder(Node):
         parts = [f'{time.monotonic() - self._started:7.1f} s']
         total_bytes = 0
         for name, stats in sorted(self.writer.topics.items()):
-            parts.append(f'{name} {stats.messages} msgs {_human(stats.bytes)}')
+            parts.append(f'{name} {stats.messages} msgs {format_bytes(stats.bytes)}')
             total_bytes += stats.bytes
-        parts.append(f'total {_human(total_bytes)}')
+        parts.append(f'total {format_bytes(total_bytes)}')
         return ' | '.join(parts)
 
     def print_status(self) -> None:
@@ -270,14 +271,6 @@ class McapRecorder(Node):
         else:
             sys.stderr.write(line + '\n')
         sys.stderr.flush()
-
-
-def _human(n: float) -> str:
-    for unit in ('B', 'KiB', 'MiB', 'GiB'):
-        if n < 1024 or unit == 'GiB':
-            return f'{n:.0f} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
-        n /= 1024
-    return f'{n:.1f} GiB'
 
 
 class RecordError(Exception):

@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2] / 'kin_ros'
 
 #: Top-level helper modules with no kin_ros imports of their own, usable from anywhere.
-HELPERS = {'arguments', 'paths', 'dds_env', 'process_group', 'realtime'}
+HELPERS = {'arguments', 'paths', 'dds_env', 'process_group', 'realtime', 'units'}
 
 #: What each part of kin_ros may import (besides itself and HELPERS): the arrows of
 #: docs/architecture.md. Tools (nodes, commands, cli, demo) stand on the libraries; ``ros``
