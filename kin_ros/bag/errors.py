@@ -1,4 +1,4 @@
-"""The one error type of MCAP input and output."""
+"""The one error type of MCAP input and output, and the warning of a recording read in part."""
 
 
 class BagError(Exception):
@@ -8,3 +8,7 @@ class BagError(Exception):
         text = f'{path}: {message}' if path is not None else message
         super().__init__(text)
         self.path = path
+
+
+class BagWarning(UserWarning):
+    """A recording was read only in part (truncated, damaged, a channel not decodable)."""

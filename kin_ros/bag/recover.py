@@ -13,10 +13,11 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
+from kin_ros.bag.bagfile import BagFile
 from kin_ros.bag.errors import BagError
-from kin_ros.bag.mcapfile import Channel
+from kin_ros.bag.files import _bag_topic_types, bag_files
+from kin_ros.bag.mcapfile import Channel, ReadLimits
 from kin_ros.bag.qos_yaml import parse_qos_profiles
-from kin_ros.bag.reader import ReadLimits, _bag_topic_types, _File, bag_files
 from kin_ros.bag.writer import BagWriter
 
 
@@ -49,7 +50,7 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike, *,
     opened = []
     try:
         for file in files:  # every input checked before the output is created
-            opened.append(_File(file, bag_types, limits))
+            opened.append(BagFile(file, bag_types, limits))
         report = RecoverReport(output=Path(dst))
         writer = BagWriter(dst, compression=compression)
         try:

@@ -78,26 +78,20 @@ def assert_receive_rate_follows_stamps(path, info, topic: str) -> None:
 
     ``info`` is ``summary(path)`` (``bag info``) of the recording at ``path``.
 
-    The rate is the receive-time rate of the file's records: (count - 1) over the span of the
-    log times, so one stall at either end of a short recording moves it (a first message
-    received 318 ms late gave 57 Hz for 2.5 s of a 50 Hz publisher). A topic that covers
-    less than 1 s (or a tenth of the recording) reads as count over the recording's span (a
-    recording cut by SIGKILL kept 0.95 s of /odom: 51.3 Hz, not 50.3). The stamps are compared
-    through the median period instead.
+    The rate is the receive-time rate of the file's records: count over the span of the log
+    times (``kin_ros.units.rate_hz``, tf2's rule), so one stall at either end of a short
+    recording moves it (a first message received 318 ms late gave 57 Hz for 2.5 s of a 50 Hz
+    publisher). The stamps are compared through the median period instead.
     """
-    from dataclasses import replace
-
-    from kin_ros.bag.reader import _mean_rate_hz, iter_records
+    from kin_ros.bag.reader import iter_records
     from kin_ros.ros.conversions import time_msg_to_ns
+    from kin_ros.units import rate_hz
 
-    everything = [t for _, _, t, _, _, _ in iter_records(path, None, raw=True)]
     records = [(time_msg_to_ns(m.header.stamp), log_time)
                for _, m, log_time, _, _, _ in iter_records(path, [topic])]
     stamps, received = (np.array(v, dtype=np.int64) for v in zip(*records))
     # bag info's rule (tested on its own in test_bag_files) on what the records say.
-    from_records = replace(info.topics[topic], count=len(received),
-                           first_ns=int(received[0]), last_ns=int(received[-1]))
-    expected = _mean_rate_hz(from_records, max(everything) - min(everything))
+    expected = rate_hz(len(received), int(received[-1] - received[0]))
     assert info.topics[topic].rate_hz == pytest.approx(expected, rel=1e-9)
     assert np.median(np.diff(received)) == pytest.approx(np.median(np.diff(stamps)), rel=0.1)
 

@@ -298,7 +298,7 @@ def test_no_summary_and_broken_metadata_yaml(tmp_path, run):
 def test_cli_info_and_plot(run, tmp_path, capsys):
     text = format_info(str(run))
     assert 'Messages:          303' in text
-    assert 'Topic: /odom | Type: nav_msgs/msg/Odometry | Count: 150 | Rate: 50.00 Hz' in text
+    assert 'Topic: /odom | Type: nav_msgs/msg/Odometry | Count: 150 | Rate: 50.34 Hz' in text
     assert 'Compression:       zstd' in text
     assert 'Duration:          2.980002000s' in text
     out = tmp_path / 'paths.png'
@@ -319,15 +319,15 @@ def test_plot_maps_paths_into_a_common_frame(run, tmp_path):
 
 
 def test_topic_rates_in_the_summary():
-    """A steady topic's rate is over its own span; a burst (statics) over the recording."""
+    """Every topic's rate is tf2's rule: its messages over its own span, at least 100 us."""
     golden = Path(__file__).resolve().parents[1] / 'data' / 'golden_drive'
     s = summary(golden)
-    span_s = (s.end_ns - s.start_ns) * 1e-9
     odom = s.topics['/odom']
-    steady = (odom.count - 1) / ((odom.last_ns - odom.first_ns) * 1e-9)
+    steady = odom.count / ((odom.last_ns - odom.first_ns) * 1e-9)
     assert odom.rate_hz == pytest.approx(steady, rel=1e-12)
     assert 19.0 < odom.rate_hz < 21.0  # the golden drive publishes at 20 Hz
-    static = s.topics['/kin/tf_static']
+    static = s.topics['/kin/tf_static']   # a burst at start-up: the span is the floor
+    span_s = max((static.last_ns - static.first_ns) * 1e-9, 1e-4)
     assert static.rate_hz == pytest.approx(static.count / span_s, rel=1e-12)
 
 

@@ -244,7 +244,7 @@ def test_single_file_and_split_by_size_and_duration(tmp_path):
     _write_bag(timed, n=300, max_bag_duration_ns=10**9)  # 3 s of messages at 100 Hz
     s = summary(timed)
     assert len(s.files) == 3 and s.message_count == 301
-    assert s.topics['/odom'].rate_hz == pytest.approx(100.0)
+    assert s.topics['/odom'].rate_hz == pytest.approx(300 / 2.99)  # 300 over 2.99 s
 
 
 def test_tf_message_cdr_matches_an_independent_encoder():

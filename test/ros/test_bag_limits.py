@@ -48,7 +48,7 @@ def _index_offset(path, chunk: int, topic: str) -> int:
 
 def test_damaged_message_index_is_reported_and_rates_stay_right(run):
     before = summary(run).topics
-    assert before['/a'].rate_hz == pytest.approx(20.0, rel=1e-6)
+    assert before['/a'].rate_hz == pytest.approx(60 / 2.95, rel=1e-6)   # 60 over 2.95 s
     at = _index_offset(run, 2, '/a')   # the last chunk's: it sets /a's last time
     data = bytearray(run.read_bytes())
     data[at + 9 + 6:at + 9 + 6 + 64] = b'\xff' * 64    # entries (time, offset) of the index
@@ -56,13 +56,13 @@ def test_damaged_message_index_is_reported_and_rates_stay_right(run):
     for verify in (False, True):
         s = summary(run, verify=verify)
         assert s.topics['/a'].count == 60 and s.topics['/b'].count == 30
-        assert s.topics['/a'].rate_hz == pytest.approx(20.0, rel=1e-6), verify
+        assert s.topics['/a'].rate_hz == pytest.approx(60 / 2.95, rel=1e-6), verify
         assert s.topics['/b'].rate_hz == pytest.approx(before['/b'].rate_hz, rel=1e-6)
         assert not s.complete
         assert any('message index of the chunk at byte' in p and 'damaged' in p
                    for p in s.problems), s.problems
         text = format_info(str(run), verify=verify)
-        assert 'State:' in text and 'Rate: 20.00 Hz' in text, text
+        assert 'State:' in text and 'Rate: 20.34 Hz' in text, text
 
 
 def test_a_plausible_but_wrong_message_index_is_found_by_verify(run):
