@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from kin_ros.bag.errors import BagError
+from kin_ros.bag.progress import StatusLine, record_line
 from kin_ros.bag.qos_yaml import qos_to_dict
 from kin_ros.bag.writer import BagWriter
 from kin_ros.interfaces.definitions import message_definition
@@ -38,7 +39,6 @@ from kin_ros.interfaces.qos import adapt_to_offers
 from kin_ros.interfaces.types import message_class
 from kin_ros.ros.rclpy_internals import drain
 from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
-from kin_ros.units import format_bytes
 
 __all__ = ['RECORD_FAILURES', 'RecordConfig', 'McapRecorder', 'parse_command_line', 'main',
            'start_recording']
@@ -133,7 +133,7 @@ class McapRecorder(Node):
         self._recorded: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._started = time.monotonic()
-        self._status_tty = sys.stderr.isatty()
+        self.status = StatusLine(sys.stderr)
         self._last_seq: dict[str, int] = {}
         self._lost: dict[str, int] = {}      # messages missing per single-publisher topic
         self._told: dict[str, int] = {}      # ... as last reported
@@ -254,23 +254,13 @@ class McapRecorder(Node):
 
     def status_line(self) -> str:
         """Return the live line: elapsed time, then messages and bytes per topic."""
-        parts = [f'{time.monotonic() - self._started:7.1f} s']
-        total_bytes = 0
-        for name, stats in sorted(self.writer.topics.items()):
-            parts.append(f'{name} {stats.messages} msgs {format_bytes(stats.bytes)}')
-            total_bytes += stats.bytes
-        parts.append(f'total {format_bytes(total_bytes)}')
-        return ' | '.join(parts)
+        return record_line(time.monotonic() - self._started, {
+            name: (stats.messages, stats.bytes) for name, stats in self.writer.topics.items()})
 
     def print_status(self) -> None:
         """Print the status line (rewritten in place on a terminal), and any losses."""
         self.check_losses()
-        line = self.status_line()
-        if self._status_tty:
-            sys.stderr.write('\r\x1b[2K' + line)
-        else:
-            sys.stderr.write(line + '\n')
-        sys.stderr.flush()
+        self.status.show(self.status_line(), force=True)
 
 
 class RecordError(Exception):
@@ -307,8 +297,7 @@ def start_recording(config: RecordConfig) -> Spin:
             writer.close()
         except OSError as err:
             failure = failure or err
-        if node._status_tty:
-            sys.stderr.write('\n')
+        node.status.end()
         print(f'mcap_record: wrote {", ".join(str(p) for p in writer.files)}: '
               + node.status_line(), file=sys.stderr, flush=True)
         lost = node.losses()

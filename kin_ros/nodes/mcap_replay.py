@@ -17,14 +17,15 @@ name with a leading ``/`` added or left out; a name that matches nothing is an e
 ``--wait-timeout`` seconds. A topic whose type is not installed cannot be published by rclpy
 (docs/mcap.md says why): it is skipped with a warning, and when nothing is playable the node
 exits 1 naming the packages to install.
+
+Topic selection, read-ahead, pacing, loop, rate, start offset and the progress line are
+``kin_ros.bag.replay`` (no rclpy); this node creates the publishers, the service, the parameter
+and ``/clock`` around them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import os
-import queue
-import re
 import sys
 import threading
 import time
@@ -43,21 +44,25 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
 from kin_ros.bag.errors import BagError
-from kin_ros.bag.playback import PlaybackClock
 from kin_ros.bag.qos_yaml import profile_to_qos, replay_profile
-from kin_ros.bag.reader import iter_records, summary
+from kin_ros.bag.reader import summary
+from kin_ros.bag.replay import (
+    PlaybackClock,
+    Player,
+    ReplayProgress,
+    SelectionError,
+    SpaceKey,
+    TopicSelection,
+    match_topic,
+    select_topics,
+    topics_that_publish,
+)
 from kin_ros.interfaces.errors import InterfaceError
 from kin_ros.interfaces.types import message_class
 from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 
 __all__ = ['REPLAY_FAILURES', 'McapReplay', 'ReplayConfig', 'ReplayError', 'main',
            'match_topic', 'parse_command_line', 'resolve_topics', 'start_replay']
-
-READ_AHEAD = 20_000  # messages
-READ_AHEAD_BYTES = 64 << 20  # bytes of messages read ahead (one larger message still passes)
-BATCH = 256  # messages per queue item (a queue hand-off costs more than a publish)
-_LOOP = object()
-_END = object()
 
 
 @dataclass(frozen=True)
@@ -139,112 +144,20 @@ def parse_command_line(argv: Sequence[str]) -> ReplayConfig:
                         wait_timeout=ns.wait_timeout)
 
 
-def match_topic(name: str, recorded: Iterable[str]) -> str | None:
-    """Return the recorded topic that ``name`` names, or None.
-
-    rosbag2 matches recorded names exactly (``ros2 bag play --topics``); a name also matches
-    its spelling with a leading ``/`` added or removed (``odom`` and ``/odom``), the exact
-    spelling first.
-    """
-    recorded = set(recorded)
-    if name in recorded:
-        return name
-    other = name[1:] if name.startswith('/') else '/' + name
-    return other if other in recorded else None
-
-
 def resolve_topics(config: ReplayConfig, recorded: Iterable[str]
                    ) -> tuple[set[str] | None, dict[str, str]]:
     """Return (recorded topics to play or None for all, recorded name -> output name).
 
-    ``ReplayError`` names every ``--topics`` or ``--remap`` name that matches nothing.
+    ``ReplayError`` names every ``--topics`` or ``--remap`` name that matches nothing
+    (``kin_ros.bag.replay.select_topics``).
     """
-    recorded = sorted(recorded)
-    wanted = None
-    unknown = []
-    if config.topics or config.regex:
-        wanted = {t for t in recorded if config.regex and re.search(config.regex, t)}
-        for name in config.topics:
-            hit = match_topic(name, recorded)
-            if hit is None:
-                unknown.append(f'--topics {name}')
-            else:
-                wanted.add(hit)
-    excluded = {match_topic(name, recorded) for name in config.exclude_topics} | {
-        t for t in recorded if config.exclude_regex and re.search(config.exclude_regex, t)}
-    if excluded - {None}:
-        wanted = (set(recorded) if wanted is None else wanted) - excluded
-    remap = {}
-    for src, dst in config.remap.items():
-        hit = match_topic(src, recorded)
-        if hit is None:
-            unknown.append(f'--remap {src}:={dst}')
-        else:
-            remap[hit] = dst
-    if unknown:
-        raise ReplayError(f'{", ".join(unknown)}: no such topic in {config.path} (its topics: '
-                          f'{", ".join(recorded) or "none"})')
-    return wanted, remap
-
-
-class _Reader(threading.Thread):
-    """Read batches of (topic, cdr, log_time_ns) ahead into a bounded queue; loop if asked."""
-
-    def __init__(self, path: str, topics: list[str], loop: bool):
-        super().__init__(daemon=True, name='mcap_replay_reader')
-        self.path, self.topics, self.loop = path, topics, loop
-        self.queue: queue.Queue = queue.Queue(maxsize=max(2, READ_AHEAD // BATCH))
-        self.stop = threading.Event()
-        self.error: BaseException | None = None
-        self._room = threading.Condition()
-        self._held = 0   # bytes in the queue
-
-    def taken(self, batch: list) -> None:
-        """Give back the read-ahead room of a batch the player has published."""
-        with self._room:
-            self._held -= sum(len(data) for _, data, _ in batch)
-            self._room.notify()
-
-    def run(self) -> None:
-        batch: list = []
-        size = 0
-        try:
-            while not self.stop.is_set():
-                for topic, data, log_time, *_ in iter_records(self.path, self.topics, raw=True):
-                    batch.append((topic, data, log_time))
-                    size += len(data)
-                    if len(batch) >= BATCH or size >= READ_AHEAD_BYTES // 64:
-                        self._put(batch)
-                        batch, size = [], 0
-                        if self.stop.is_set():
-                            return
-                if batch:
-                    self._put(batch)
-                    batch, size = [], 0
-                if not self.loop:
-                    break
-                self._put(_LOOP)
-        except BaseException as err:  # noqa: BLE001 - reported by the player
-            self.error = err
-        finally:
-            if batch:
-                self._put(batch)
-            self._put(_END)
-
-    def _put(self, item) -> None:
-        if isinstance(item, list):
-            size = sum(len(data) for _, data, _ in item)
-            with self._room:
-                while self._held and self._held + size > READ_AHEAD_BYTES and not (
-                        self.stop.is_set()):
-                    self._room.wait(0.1)
-                self._held += size
-        while not self.stop.is_set():
-            try:
-                self.queue.put(item, timeout=0.1)
-                return
-            except queue.Full:
-                continue
+    selection = TopicSelection(topics=config.topics, regex=config.regex,
+                               exclude_regex=config.exclude_regex,
+                               exclude_topics=config.exclude_topics, remap=config.remap)
+    try:
+        return select_topics(selection, recorded, config.path)
+    except SelectionError as err:
+        raise ReplayError(str(err)) from None
 
 
 class McapReplay(Node):
@@ -298,15 +211,8 @@ class McapReplay(Node):
 
     def topics_that_publish(self) -> list[str]:
         """Return the topics that will publish at least one message (after the start offset)."""
-        start_ns = self.clock.start_ns
-        out = []
-        for name in self.publishers_by_topic:
-            topic = self.info.topics[name]
-            if topic.count == 0 or topic.last_ns is None:
-                continue
-            if topic.last_ns >= start_ns or name in self.latched:
-                out.append(name)
-        return out
+        return topics_that_publish(self.info.topics, self.publishers_by_topic, self.latched,
+                                   self.clock.start_ns)
 
     def wait_for_subscribers(self, n: int, stop: threading.Event, timeout: float = 30.0
                              ) -> list[str]:
@@ -378,132 +284,23 @@ class McapReplay(Node):
         self._clock_pub.publish(msg)
 
 
-class _Progress:
-    """Draw ``[####----] 12.3 / 60.0 s  x1.00  playing`` on stderr."""
-
-    def __init__(self, node: McapReplay, enabled: bool):
-        self.node = node
-        self.enabled = enabled
-        self.tty = sys.stderr.isatty()
-        self.last = 0.0
-        self.count = 0
-
-    def update(self, force: bool = False) -> None:
-        now = time.monotonic()
-        period = 0.2 if self.tty else 1.0
-        if not self.enabled or (not force and now - self.last < period):
-            return
-        self.last = now
-        info = self.node.info
-        total = max(info.duration_ns, 1)
-        done = min(max(self.node.clock.played_ns - info.start_ns, 0), total)
-        width = 30
-        filled = int(width * done / total)
-        state = 'paused' if self.node.paused else 'playing'
-        if self.node.paused != getattr(self, '_was_paused', False):
-            self._was_paused = self.node.paused
-            if not force:
-                self.last = 0.0
-                return self.update(force=True)
-        line = (f'[{"#" * filled}{"-" * (width - filled)}] {done / 1e9:7.2f} / '
-                f'{total / 1e9:.2f} s  x{self.node.rate:.2f}  {self.count} msgs  {state}')
-        if self.tty:
-            sys.stderr.write('\r\x1b[2K' + line)
-        else:
-            sys.stderr.write(line + '\n')
-        sys.stderr.flush()
-
-
-class _Keyboard(threading.Thread):
-    """Toggle pause on the space key; only when stdin is a terminal."""
-
-    def __init__(self, node: McapReplay):
-        super().__init__(daemon=True, name='mcap_replay_keys')
-        self.node = node
-        self.saved = None
-
-    @staticmethod
-    def available() -> bool:
-        return sys.stdin is not None and sys.stdin.isatty()
-
-    def run(self) -> None:
-        import termios
-        import tty
-        fd = sys.stdin.fileno()
-        self.saved = termios.tcgetattr(fd)
-        tty.setcbreak(fd)
-        try:
-            while True:
-                key = os.read(fd, 1)
-                if not key:
-                    return
-                if key == b' ':
-                    self.node.toggle_pause()
-        except OSError:
-            return
-
-    def restore(self) -> None:
-        if self.saved is not None:
-            import termios
-            termios.tcsetattr(sys.stdin.fileno(), termios.TCSADRAIN, self.saved)
-
-
 def play(node: McapReplay, stop: threading.Event) -> int:
-    """Publish the recording; return the number of messages published."""
+    """Publish the recording (``kin_ros.bag.replay.Player``); return the messages published."""
     config = node.config
-    topics = list(node.publishers_by_topic)
-    if not topics:
-        return 0
-    clock = node.clock
-    reader = _Reader(config.path, topics, config.loop)
-    reader.start()
-    progress = _Progress(node, config.progress)
-    clock.restart()
     publishers = node.publishers_by_topic
-    publish = {topic: pub.publish for topic, pub in publishers.items()}
-    latched = node.latched
-    update = progress.update
-    try:
-        while not stop.is_set():
-            try:
-                item = reader.queue.get(timeout=0.2)
-            except queue.Empty:
-                continue
-            if item is _END:
-                break
-            if item is _LOOP:
-                clock.restart()
-                continue
-            for topic, data, log_time in item:
-                if clock.is_before_start(log_time):
-                    if topic in latched:
-                        publish[topic](data)  # what a late joiner would have latched
-                    continue
-                if clock.unthrottled:
-                    clock.played(log_time)
-                elif not clock.wait_until(log_time, stop, update):
-                    break
-                publish[topic](data)
-                progress.count += 1
-                update()
-            reader.taken(item)
-            if stop.is_set():
-                break
-        progress.update(force=True)
-        if reader.error is not None:
-            raise reader.error
-        # Reliable readers may not have taken the last samples yet: let them, briefly.
-        deadline = time.monotonic() + 2.0
-        for pub in publishers.values():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or stop.is_set():
-                break
-            pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
-    finally:
-        reader.stop.set()
-        if progress.enabled and progress.tty:
-            sys.stderr.write('\n')
-    return progress.count
+    progress = (ReplayProgress(node.clock, node.info.start_ns, node.info.duration_ns)
+                if config.progress else None)
+    player = Player(config.path, {topic: pub.publish for topic, pub in publishers.items()},
+                    node.clock, latched=node.latched, loop=config.loop, progress=progress)
+    count = player.run(stop)
+    # Reliable readers may not have taken the last samples yet: let them, briefly.
+    deadline = time.monotonic() + 2.0
+    for pub in publishers.values():
+        remaining = deadline - time.monotonic()
+        if remaining <= 0 or stop.is_set():
+            break
+        pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+    return count
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -519,7 +316,7 @@ REPLAY_FAILURES = (BagError,)
 def start_replay(config: ReplayConfig) -> Spin:
     """Create the node; play in the main thread while a thread spins (services, /clock)."""
     node = McapReplay(config)
-    keyboard = _Keyboard(node) if config.keyboard and _Keyboard.available() else None
+    keyboard = SpaceKey(node.toggle_pause) if config.keyboard and SpaceKey.available() else None
     if keyboard is not None:
         keyboard.start()
 

@@ -1,10 +1,10 @@
-"""The playback clock (kin_ros.bag.playback): analytic timing on a hand-driven wall clock."""
+"""The playback clock (kin_ros.bag.replay.clock): analytic timing on a hand-driven wall clock."""
 
 import threading
 
 import pytest
 
-from kin_ros.bag.playback import PlaybackClock
+from kin_ros.bag.replay.clock import PlaybackClock
 
 S = 1_000_000_000  # ns per s
 T0 = 1_700_000_000 * S  # a recording's first log time

@@ -13,6 +13,10 @@ played. A start offset moves the start point ``start_ns`` into the recording (ea
 are skipped); a loop restarts the clock there. After a (re)start the anchor's wall time is
 taken when the first message asks (``due_in``), so reading the file does not count as
 playing time. ``now_ns`` is the recording time now, what ``/clock`` publishes.
+
+The wall clock (``now``), short sleeps (``sleep``) and the waits on the clock's condition
+(``wait``) are injectable: a virtual wall clock plays a recording in no time, with the exact
+schedule a real one would follow.
 """
 
 from __future__ import annotations
@@ -42,21 +46,25 @@ class PlaybackClock:
     """Recording time against wall time under rate, pause, start offset and loop (thread-safe).
 
     ``recording_start_ns`` is the recording's first log time; ``start_offset_s`` (>= 0 s) moves
-    the start point into the recording. ``now`` (s, monotonic) and ``sleep`` are injectable.
+    the start point into the recording. ``now`` (s, monotonic), ``sleep(s)`` and
+    ``wait(condition, s)`` (default ``Condition.wait``) are injectable.
     """
 
     def __init__(self, recording_start_ns: int, *, start_offset_s: float = 0.0,
                  rate: float = 1.0, paused: bool = False,
                  now: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep):
+                 sleep: Callable[[float], None] = time.sleep,
+                 wait: Callable[[threading.Condition, float], object] = threading.Condition.wait):
         """Create the clock stopped at the start point (anchored by the first ``due_in``)."""
         if not (math.isfinite(start_offset_s) and start_offset_s >= 0.0):
             raise ValueError(f'start offset must be >= 0 s, not {start_offset_s}')
-        self.start_ns = int(recording_start_ns) + round(start_offset_s * 1e9)
+        self.recording_start_ns = int(recording_start_ns)
+        self.start_ns = self.recording_start_ns + round(start_offset_s * 1e9)
         self._rate = _check_rate(rate)
         self._paused = bool(paused)
         self._now = now
         self._sleep = sleep
+        self._wait = wait
         self._cond = threading.Condition()  # an RLock: methods call each other
         self._rec0 = self.start_ns
         self._wall0: float | None = None    # None: not anchored (restarted, paused, rate 0)
@@ -180,12 +188,12 @@ class PlaybackClock:
             with self._cond:
                 left = self.due_in(log_ns)
                 if left is None:
-                    self._cond.wait(_IDLE_S)
+                    self._wait(self._cond, _IDLE_S)
                 elif left <= 0:
                     self.played(log_ns)
                     return True
                 elif left > _COARSE_S:
-                    self._cond.wait(left - _COARSE_S / 2)
+                    self._wait(self._cond, left - _COARSE_S / 2)
                     continue
             if left is None:
                 if idle is not None:
