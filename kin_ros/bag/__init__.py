@@ -2,8 +2,9 @@
 
 ``read_messages``, ``summary``, ``buffer_from_bag`` and ``trajectory`` read recordings;
 ``BagWriter`` writes them; ``message_definition``, ``type_hash`` and ``schema_for`` give the
-``ros2msg`` schemas rosbag2 stores. The offline helpers import rclpy and the message packages
-when called.
+``ros2msg`` schemas rosbag2 stores; ``kin_ros.bag.replay`` plays a recording through publish
+callables (the player of ``mcap_replay``, without rclpy). The offline helpers import rclpy and
+the message packages when called.
 """
 
 from kin_ros.bag.errors import BagError
