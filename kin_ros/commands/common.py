@@ -10,14 +10,21 @@ from collections import deque
 import difflib
 import math
 import os
+import sys
 from typing import Iterable
 
 __all__ = ['CommandError', 'add_qos_arguments', 'close_names', 'unknown', 'absolute_node_name',
-           'split_node_name', 'HzWindow', 'BwWindow', 'format_bw']
+           'split_node_name', 'HzWindow', 'BwWindow', 'format_bw', 'write_out']
 
 
 class CommandError(Exception):
     """A failure the command reports in one line (exit status 1, as ros2cli)."""
+
+
+def write_out(text: str) -> None:
+    """Write ``text`` to stdout and flush it (a pipe sees each line as it is printed)."""
+    sys.stdout.write(text)
+    sys.stdout.flush()
 
 
 def close_names(name: str, candidates: Iterable[str], n: int = 3) -> list[str]:

@@ -14,7 +14,8 @@ import sys
 import time
 from typing import Any
 
-from kin_ros.commands.common import CommandError, close_names, finite_positive
+from kin_ros.commands.arguments import bounded_positive
+from kin_ros.commands.common import CommandError, close_names
 from kin_ros.commands.graph_view import add_daemon_argument
 
 __all__ = ['add_service_parser', 'service_class']
@@ -102,17 +103,11 @@ def _cmd_call(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _rate(text: str) -> float:
-    try:
-        return finite_positive(text, 'rate', MIN_RATE, MAX_RATE)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
-
-
 def add_service_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``kin_ros service ...`` (ros2cli's ``ros2 service``)."""
     service = sub.add_parser('service', help='list, find and call services (ros2 service)')
     verbs = service.add_subparsers(dest='verb', required=True, metavar='VERB')
+
     def graph_verb(name: str, text: str, handler: Any, count: bool) -> argparse.ArgumentParser:
         p = verbs.add_parser(name, help=text)
         if count:
@@ -142,7 +137,8 @@ def add_service_parser(sub: argparse._SubParsersAction) -> None:
                        help="Values to fill the service request with in YAML format (e.g. "
                             "'{a: 1, b: 2}'), otherwise the request has default values")
     group.add_argument('--stdin', action='store_true', help='Read values from standard input')
-    p.add_argument('-r', '--rate', metavar='N', type=_rate, default=None,
+    p.add_argument('-r', '--rate', metavar='N', type=bounded_positive('rate', MIN_RATE, MAX_RATE),
+                   default=None,
                    help='Repeat the call at a specific rate in Hz')
     p.add_argument('--spin-time', type=float, default=0.5, metavar='S', help=argparse.SUPPRESS)
     p.set_defaults(handler=_cmd_call)

@@ -6,7 +6,10 @@
 - ``qos``: a subscription QoS adapted to the publishers' offers;
 - ``discovery``: polling a node's graph for topics with publishers;
 - ``fields``: message fields read into the core's types, duck-typed;
-- ``message_yaml``: message <-> YAML, as ``ros2 topic echo/pub``.
+- ``message_yaml``: message <-> YAML, as ``ros2 topic echo/pub``, gathered from
+  ``yaml_emitter`` (message -> YAML, CSV), ``message_fill`` (YAML -> message),
+  ``yaml_bounded`` (command-line YAML within budgets) and ``message_fields`` (the fields of
+  message classes, ``--field`` selection).
 
 Importing this package never imports rclpy (the generated message classes are imported by name
 when asked for; ``qos`` imports rclpy when it builds a profile). See docs/architecture.md.
@@ -18,17 +21,16 @@ from kin_ros.interfaces.errors import (
     MessageValueError,
     UnknownTypeError,
 )
-from kin_ros.interfaces.message_yaml import (
+from kin_ros.interfaces.message_fields import select_field
+from kin_ros.interfaces.message_fill import message_from_yaml, set_message_fields
+from kin_ros.interfaces.message_yaml import get_message_class
+from kin_ros.interfaces.types import message_class, split_type_name, type_name_of
+from kin_ros.interfaces.yaml_emitter import (
     DEFAULT_TRUNCATE_LENGTH,
-    get_message_class,
-    message_from_yaml,
     message_to_csv,
     message_to_ordereddict,
     message_to_yaml,
-    select_field,
-    set_message_fields,
 )
-from kin_ros.interfaces.types import message_class, split_type_name, type_name_of
 
 __all__ = ['DEFAULT_TRUNCATE_LENGTH', 'DefinitionError', 'InterfaceError', 'MessageValueError',
            'UnknownTypeError', 'get_message_class', 'message_class', 'message_from_yaml',

@@ -273,10 +273,10 @@ class _FakeCli:
 
 
 def test_a_parameter_request_without_an_answer_is_sent_again_until_the_timeout(monkeypatch):
-    from kin_ros.commands import param
+    from kin_ros.commands import param_client as param
     client = _DroppingClient(drops=2)
     cli = _FakeCli(client)
-    assert param._Params(cli, '/sim', 10.0).call(None, 'get_parameters', 'get') == \
+    assert param.ParamClient(cli, '/sim', 10.0).call(None, 'get_parameters', 'get') == \
         'answer to get'
     assert (client.sent, client.removed) == (3, 2)
     assert all(0 < w <= param.RESEND_S for w in cli.waited[1:])
@@ -286,5 +286,5 @@ def test_a_parameter_request_without_an_answer_is_sent_again_until_the_timeout(m
     silent = _DroppingClient(drops=10**6)
     with pytest.raises(CommandError, match=r"node '/sim' did not answer /sim/get_parameters "
                        r'within 10 s'):
-        param._Params(_FakeCli(silent), '/sim', 10.0).call(None, 'get_parameters', 'get')
+        param.ParamClient(_FakeCli(silent), '/sim', 10.0).call(None, 'get_parameters', 'get')
     assert 2 <= silent.sent <= 5
