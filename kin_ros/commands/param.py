@@ -8,8 +8,8 @@ found`` and one that does not answer within ``--service-timeout`` a one-line err
 1). The nodes are looked up in the graph daemon's graph, and ``list`` has the daemon call
 ``list_parameters`` (its clients are already matched), unless ``--no-daemon``.
 
-Here: list, get, set, delete, describe and the parser; ``param_file`` holds dump and load,
-``param_client`` the service calls, ``param_values`` the ``ParameterValue`` conversions.
+Here: the parser and list, get, set, delete, describe; ``param_file`` runs dump and load,
+``param_client`` makes the service calls, ``param_values`` converts ``ParameterValue``s.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ import argparse
 import sys
 from typing import Any
 
+from kin_ros.commands import param_file
 from kin_ros.commands.common import CommandError, close_names
 from kin_ros.commands.param_client import DirectParams, add_node_arguments, find_node
-from kin_ros.commands.param_file import add_dump_parser, add_load_parser, nest_parameters
+from kin_ros.commands.param_file import nest_parameters
 from kin_ros.commands.param_values import (
     TYPE_NAMES,
     coerce_to_declared,
@@ -224,5 +225,12 @@ def add_param_parser(sub: argparse._SubParsersAction) -> None:
     add_node_arguments(p)
     p.add_argument('parameter_names', nargs='+', help='Names of the parameters')
     p.set_defaults(handler=_cmd_describe)
-    add_dump_parser(verbs)
-    add_load_parser(verbs)
+    p = verbs.add_parser('dump', help='Print the parameters of a node as a --params-file YAML')
+    add_node_arguments(p)
+    p.set_defaults(handler=param_file.cmd_dump)
+    p = verbs.add_parser('load', help='Load parameter file for a node')
+    add_node_arguments(p, timeout=1.0)
+    p.add_argument('parameter_file', help='Parameter file')
+    p.add_argument('--no-use-wildcard', action='store_true',
+                   help="Do not load parameters in the '/**' namespace into the node")
+    p.set_defaults(handler=param_file.cmd_load)

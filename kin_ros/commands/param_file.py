@@ -12,10 +12,10 @@ import sys
 from typing import Any
 
 from kin_ros.commands.common import CommandError
-from kin_ros.commands.param_client import DirectParams, add_node_arguments, find_node
+from kin_ros.commands.param_client import DirectParams, find_node
 from kin_ros.commands.param_values import parameter_value_to_python, python_to_parameter_value
 
-__all__ = ['nest_parameters', 'read_parameter_file', 'add_dump_parser', 'add_load_parser']
+__all__ = ['nest_parameters', 'read_parameter_file', 'cmd_dump', 'cmd_load']
 
 
 def nest_parameters(values: dict[str, Any]) -> dict[str, Any]:
@@ -82,7 +82,8 @@ def read_parameter_file(path: str, node: str, use_wildcard: bool) -> dict[str, A
     return out
 
 
-def _cmd_load(ns: argparse.Namespace) -> int:
+def cmd_load(ns: argparse.Namespace) -> int:
+    """Set the parameters a ``--params-file`` YAML gives the node (status 0 with failures)."""
     from rcl_interfaces.msg import Parameter
     full = find_node(ns)
     values = read_parameter_file(ns.parameter_file, full, not ns.no_use_wildcard)
@@ -102,7 +103,8 @@ def _cmd_load(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_dump(ns: argparse.Namespace) -> int:
+def cmd_dump(ns: argparse.Namespace) -> int:
+    """Print the node's parameters as a ``--params-file`` YAML."""
     import yaml
     full = find_node(ns)
     with DirectParams(ns) as direct:
@@ -113,20 +115,3 @@ def _cmd_dump(ns: argparse.Namespace) -> int:
     doc = {full: {'ros__parameters': nest_parameters(flat)}}
     print(yaml.safe_dump(doc, default_flow_style=False))   # ros2cli: the YAML, then a newline
     return 0
-
-
-def add_dump_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros param dump``."""
-    p = verbs.add_parser('dump', help='Print the parameters of a node as a --params-file YAML')
-    add_node_arguments(p)
-    p.set_defaults(handler=_cmd_dump)
-
-
-def add_load_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros param load``."""
-    p = verbs.add_parser('load', help='Load parameter file for a node')
-    add_node_arguments(p, timeout=1.0)
-    p.add_argument('parameter_file', help='Parameter file')
-    p.add_argument('--no-use-wildcard', action='store_true',
-                   help="Do not load parameters in the '/**' namespace into the node")
-    p.set_defaults(handler=_cmd_load)

@@ -10,16 +10,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from kin_ros.commands.arguments import add_spin_time_argument, positive_float, unsigned_int
-from kin_ros.commands.common import (
-    CommandError,
-    absolute_node_name,
-    add_qos_arguments,
-    close_names,
-    write_out,
-)
+from kin_ros.commands.common import CommandError, absolute_node_name, close_names, write_out
 
-__all__ = ['add_echo_parser', 'check_field', 'message_filter']
+__all__ = ['cmd_echo', 'check_field', 'message_filter']
 
 #: How long echo waits for a topic's type to be discovered without a daemon (s).
 TYPE_WAIT = 1.0
@@ -177,7 +170,8 @@ def _lost(status: Any) -> None:
          f'\n\ttotal count: {status.total_count}---\n')
 
 
-def _cmd_echo(ns: argparse.Namespace) -> int:
+def cmd_echo(ns: argparse.Namespace) -> int:
+    """Print each message of a topic and ``---`` until ``--once``, ``--timeout`` or Ctrl-C."""
     from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 
     from kin_ros.commands.graph import CliNode, Drain, adapt_qos
@@ -205,42 +199,3 @@ def _cmd_echo(ns: argparse.Namespace) -> int:
     if echo.error is not None:
         raise echo.error
     return 0   # ros2cli: --timeout without a message ends silently, status 0
-
-
-def add_echo_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic echo``."""
-    p = verbs.add_parser('echo', help='Output messages from a topic')
-    p.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    p.add_argument('message_type', nargs='?',
-                   help="Type of the ROS message (e.g. 'std_msgs/msg/String'); default: the "
-                        "topic's type on the graph")
-    add_qos_arguments(p, 'subscribe', 'sensor_data')
-    p.add_argument('--csv', action='store_true',
-                   help='Output all recursive fields separated by commas (e.g. for plotting)')
-    p.add_argument('--field', type=str, default=None,
-                   help="Echo a selected field of a message. Use '.' to select sub-fields, "
-                        "e.g. 'kin_ros topic echo /odom --field pose.pose.position'")
-    p.add_argument('--full-length', '-f', action='store_true',
-                   help='Output all elements for arrays, bytes, and strings longer than '
-                        '--truncate-length')
-    p.add_argument('--truncate-length', '-l', type=unsigned_int, default=None,
-                   help='The length to truncate arrays, bytes, and strings to (default: 128)')
-    p.add_argument('--no-arr', action='store_true', help="Don't print array fields of messages")
-    p.add_argument('--no-str', action='store_true',
-                   help="Don't print string fields of messages")
-    p.add_argument('--flow-style', action='store_true',
-                   help='Print collections in the flow style (not available with --csv)')
-    p.add_argument('--no-lost-messages', action='store_true',
-                   help="Don't report when a message is lost")
-    p.add_argument('--raw', action='store_true', help='Echo the raw binary representation')
-    p.add_argument('--filter', dest='filter_expr',
-                   help='Python expression to filter the messages that are printed; it can use '
-                        'Python builtins and m (the message)')
-    p.add_argument('--once', action='store_true',
-                   help='Print the first message received and then exit')
-    p.add_argument('--timeout', metavar='N', type=positive_float, default=None,
-                   help='Stop after N seconds (exit status 1 if no message came)')
-    p.add_argument('--include-message-info', '-i', action='store_true',
-                   help='Show the associated message info')
-    add_spin_time_argument(p)
-    p.set_defaults(handler=_cmd_echo)

@@ -11,12 +11,12 @@ import argparse
 from typing import Any
 
 from kin_ros.commands.common import absolute_node_name, unknown, write_out
-from kin_ros.commands.graph_view import add_daemon_argument
 
-__all__ = ['add_list_parser', 'add_info_parser', 'add_type_parser', 'add_find_parser']
+__all__ = ['cmd_list', 'cmd_info', 'cmd_type', 'cmd_find']
 
 
-def _cmd_list(ns: argparse.Namespace) -> int:
+def cmd_list(ns: argparse.Namespace) -> int:
+    """Print the topics (``-t`` with types, ``-c`` their number, ``-v`` by endpoint)."""
     from kin_ros.commands.graph_view import graph_snapshot
     g = graph_snapshot(ns)
     topics = sorted(g.topic_types(include_hidden=ns.include_hidden_topics).items())
@@ -44,7 +44,8 @@ def _type_name(types: list[str]) -> str:
     return types[0] if len(types) == 1 else str(types)
 
 
-def _cmd_info(ns: argparse.Namespace) -> int:
+def cmd_info(ns: argparse.Namespace) -> int:
+    """Print a topic's type and endpoint counts (``-v``: every endpoint's details)."""
     if ns.verbose:
         return _info_verbose(ns)
     from kin_ros.commands.graph_view import graph_with
@@ -76,12 +77,14 @@ def _info_verbose(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_type(ns: argparse.Namespace) -> int:
+def cmd_type(ns: argparse.Namespace) -> int:
+    """Print a topic's type."""
     from kin_ros.commands.graph_view import graph_snapshot, print_types
     return print_types(graph_snapshot(ns).topic_types(ns.include_hidden_topics), ns.topic_name)
 
 
-def _cmd_find(ns: argparse.Namespace) -> int:
+def cmd_find(ns: argparse.Namespace) -> int:
+    """Print the topics of a type."""
     from kin_ros.commands.graph_view import graph_snapshot, print_found
     return print_found(graph_snapshot(ns).topic_types(ns.include_hidden_topics), ns.topic_type,
                        ns.count_topics)
@@ -91,52 +94,3 @@ def _node_names_known(node: Any, topic: str) -> bool:
     """Whether every endpoint of ``topic`` has its node's name (rmw says unknown before)."""
     infos = node.get_publishers_info_by_topic(topic) + node.get_subscriptions_info_by_topic(topic)
     return all(info.node_name != '_NODE_NAME_UNKNOWN_' for info in infos)
-
-
-def add_list_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic list``."""
-    p = verbs.add_parser('list', help='Output a list of available topics')
-    p.add_argument('-t', '--show-types', action='store_true',
-                   help='Additionally show the topic type')
-    p.add_argument('-c', '--count-topics', action='store_true',
-                   help='Only display the number of topics discovered')
-    p.add_argument('--include-hidden-topics', action='store_true',
-                   help='Consider hidden topics as well')
-    p.add_argument('-v', '--verbose', action='store_true',
-                   help='List full details about each topic')
-    add_daemon_argument(p)
-    p.set_defaults(handler=_cmd_list)
-
-
-def add_type_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic type``."""
-    p = verbs.add_parser('type', help="Print a topic's type")
-    p.add_argument('topic_name', help="Name of the ROS topic to get type (e.g. '/chatter')")
-    p.add_argument('--include-hidden-topics', action='store_true',
-                   help='Consider hidden topics as well')
-    add_daemon_argument(p)
-    p.set_defaults(handler=_cmd_type)
-
-
-def add_find_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic find``."""
-    p = verbs.add_parser('find', help='Output a list of available topics of a given type')
-    p.add_argument('topic_type',
-                   help="Name of the ROS topic type to filter for (e.g. 'std_msgs/msg/String')")
-    p.add_argument('-c', '--count-topics', action='store_true',
-                   help='Only display the number of topics discovered')
-    p.add_argument('--include-hidden-topics', action='store_true',
-                   help='Consider hidden topics as well')
-    add_daemon_argument(p)
-    p.set_defaults(handler=_cmd_find)
-
-
-def add_info_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic info``."""
-    p = verbs.add_parser('info', help='Print information about a topic')
-    p.add_argument('topic_name', help="Name of the ROS topic to get info (e.g. '/chatter')")
-    p.add_argument('-v', '--verbose', action='store_true',
-                   help='Print detailed information like the node name, node namespace, '
-                        'topic type, GUID and QoS profile of the publishers and subscribers')
-    add_daemon_argument(p)
-    p.set_defaults(handler=_cmd_info)

@@ -9,22 +9,13 @@ from __future__ import annotations
 
 import argparse
 
-from kin_ros.commands.arguments import (
-    add_spin_time_argument,
-    bounded_positive,
-    positive_float,
-    unsigned_int,
-)
-from kin_ros.commands.common import CommandError, add_qos_arguments, write_out
+from kin_ros.commands.common import CommandError, write_out
 
-__all__ = ['add_pub_parser', 'MIN_RATE', 'MAX_RATE']
-
-#: The rates ``pub -r`` accepts (Hz): a period of at most about 17 minutes, at least 1 us.
-MIN_RATE = 1e-3
-MAX_RATE = 1e6
+__all__ = ['cmd_pub']
 
 
-def _cmd_pub(ns: argparse.Namespace) -> int:
+def cmd_pub(ns: argparse.Namespace) -> int:
+    """Publish the message once, ``-t`` times or at ``-r`` Hz until Ctrl-C."""
     from kin_ros.commands.graph import CliNode, qos_from_args
     from kin_ros.interfaces import get_message_class, message_from_yaml
     cls = get_message_class(ns.message_type)
@@ -73,35 +64,3 @@ def _cmd_pub(ns: argparse.Namespace) -> int:
         # Give the last messages time to reach the wire (and reliable readers) before exiting.
         cli.spin_for(ns.keep_alive)
     return 0
-
-
-def add_pub_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic pub``."""
-    p = verbs.add_parser('pub', help='Publish a message to a topic')
-    p.add_argument('topic_name', help="Name of the ROS topic to publish to (e.g. '/chatter')")
-    p.add_argument('message_type', help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
-    p.add_argument('values', nargs='?', default='{}',
-                   help="Values to fill the message with in YAML format (e.g. 'data: Hello "
-                        "World'), otherwise the message is published with default values")
-    p.add_argument('-r', '--rate', metavar='N', type=bounded_positive('rate', MIN_RATE, MAX_RATE),
-                   default=1.0,
-                   help=f'Publishing rate in Hz (default: 1; {MIN_RATE:g} to {MAX_RATE:g})')
-    p.add_argument('-p', '--print', metavar='N', type=int, default=1,
-                   help='Only print every N-th published message (default: 1)')
-    group = p.add_mutually_exclusive_group()
-    group.add_argument('-1', '--once', action='store_true', help='Publish one message and exit')
-    group.add_argument('-t', '--times', type=unsigned_int, default=0,
-                       help='Publish this number of times and then exit')
-    p.add_argument('-w', '--wait-matching-subscriptions', type=unsigned_int, default=None,
-                   help='Wait until finding the specified number of matching subscriptions. '
-                        'Defaults to 1 when using "-1"/"--once"/"--times", otherwise to 0.')
-    p.add_argument('--keep-alive', metavar='N', type=positive_float, default=0.1,
-                   help='Keep publishing node alive for N seconds after the last msg '
-                        '(default: 0.1)')
-    p.add_argument('--max-wait-time-secs', metavar='S', type=positive_float, default=None,
-                   help='Maximum wait time in seconds for --wait-matching-subscriptions; '
-                        'by default, wait forever')
-    p.add_argument('-n', '--node-name', help='Name of the created publishing node')
-    add_qos_arguments(p, 'publish', 'default')
-    add_spin_time_argument(p)
-    p.set_defaults(handler=_cmd_pub)

@@ -11,17 +11,23 @@ import argparse
 import time
 from typing import Any, Callable
 
-from kin_ros.commands.arguments import add_spin_time_argument, add_window_argument
 from kin_ros.commands.common import BwWindow, CommandError, DelayWindow, HzWindow, write_out
 from kin_ros.commands.topic_echo import message_filter
 
-__all__ = ['add_hz_parser', 'add_bw_parser', 'add_delay_parser']
+__all__ = ['cmd_hz', 'cmd_bw', 'cmd_delay']
 
 
 def _receive_clock(cli: Any, wall: bool):
     from rclpy.clock import Clock, ClockType
     clock = Clock(clock_type=ClockType.SYSTEM_TIME) if wall else cli.node.get_clock()
     return lambda: clock.now().nanoseconds
+
+
+def _topic_class(cli: Any, topic: str) -> tuple[str, str, type]:
+    """Return the absolute name, the type and the message class of ``topic`` on the graph."""
+    from kin_ros.interfaces import get_message_class
+    name, types = cli.require_topic(topic)
+    return name, types[0], get_message_class(types[0])
 
 
 def _print_each_second(cli: Any, report: Callable[[], str | None]) -> None:
@@ -36,15 +42,14 @@ def _print_each_second(cli: Any, report: Callable[[], str | None]) -> None:
                 write_out(text + '\n')
 
 
-def _cmd_hz(ns: argparse.Namespace) -> int:
+def cmd_hz(ns: argparse.Namespace) -> int:
+    """Print the average rate of a topic about once a second, until Ctrl-C."""
     from rclpy.qos import qos_profile_sensor_data
 
     from kin_ros.commands.graph import CliNode, Drain, received_ns
-    from kin_ros.interfaces import get_message_class
     window = HzWindow(ns.window_size)
     with CliNode(ns) as cli:
-        name, types = cli.require_topic(ns.topic_name)
-        cls = get_message_class(types[0])
+        name, _, cls = _topic_class(cli, ns.topic_name)
         now = _receive_clock(cli, ns.use_wtime)
         # ROS time unless --wall-time; the same clock as the middleware's receive stamps
         # unless the node uses sim time, and those stay exact when a backlog is drained.
@@ -64,15 +69,14 @@ def _cmd_hz(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_bw(ns: argparse.Namespace) -> int:
+def cmd_bw(ns: argparse.Namespace) -> int:
+    """Print the bandwidth of a topic once a second, until Ctrl-C."""
     from rclpy.qos import qos_profile_sensor_data
 
     from kin_ros.commands.graph import CliNode, Drain, received_ns
-    from kin_ros.interfaces import get_message_class
     window = BwWindow(ns.window)
     with CliNode(ns) as cli:
-        name, types = cli.require_topic(ns.topic)
-        cls = get_message_class(types[0])
+        name, _, cls = _topic_class(cli, ns.topic)
         now = _receive_clock(cli, False)
         Drain(lambda data, info: window.add(received_ns(info, now), len(data))).subscribe(
             cli.node, cls, name, qos_profile_sensor_data, raw=True)
@@ -81,18 +85,17 @@ def _cmd_bw(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_delay(ns: argparse.Namespace) -> int:
+def cmd_delay(ns: argparse.Namespace) -> int:
+    """Print the delay of a topic (receive time - ``header.stamp``) once a second."""
     from rclpy.qos import qos_profile_sensor_data
 
     from kin_ros.commands.graph import CliNode, Drain
-    from kin_ros.interfaces import get_message_class
     window = DelayWindow(ns.window)
     with CliNode(ns) as cli:
-        name, types = cli.require_topic(ns.topic)
-        cls = get_message_class(types[0])
+        name, type_name, cls = _topic_class(cli, ns.topic)
         stamp_field = getattr(cls(), 'header', None)
         if stamp_field is None or not hasattr(stamp_field, 'stamp'):
-            raise CommandError(f"'{name}' ({types[0]}) has no header: delay needs "
+            raise CommandError(f"'{name}' ({type_name}) has no header: delay needs "
                                'header.stamp')
         clock = cli.node.get_clock()
 
@@ -102,34 +105,3 @@ def _cmd_delay(ns: argparse.Namespace) -> int:
         Drain(on_msg).subscribe(cli.node, cls, name, qos_profile_sensor_data)
         _print_each_second(cli, window.report)
     return 0
-
-
-def add_hz_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic hz``."""
-    p = verbs.add_parser('hz', help='Print the average publishing rate to screen')
-    p.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    add_window_argument(p, 10000, dest='window_size')
-    p.add_argument('--filter', dest='filter_expr', default=None, metavar='EXPR',
-                   help='only measure messages matching the specified Python expression')
-    p.add_argument('--wall-time', dest='use_wtime', action='store_true',
-                   help='calculate the rate with wall time (the default is ROS time)')
-    add_spin_time_argument(p)
-    p.set_defaults(handler=_cmd_hz)
-
-
-def add_bw_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic bw``."""
-    p = verbs.add_parser('bw', help='Display the bandwidth used by a topic')
-    p.add_argument('topic', help='Topic name to monitor for bandwidth utilization')
-    add_window_argument(p, 100, maximum=True)
-    add_spin_time_argument(p)
-    p.set_defaults(handler=_cmd_bw)
-
-
-def add_delay_parser(verbs: argparse._SubParsersAction) -> None:
-    """Add ``kin_ros topic delay``."""
-    p = verbs.add_parser('delay', help='Display delay of topic from timestamp in header')
-    p.add_argument('topic', help='Topic name to calculate the delay for')
-    add_window_argument(p, 10000)
-    add_spin_time_argument(p)
-    p.set_defaults(handler=_cmd_delay)
