@@ -113,12 +113,12 @@ class _Echo:
     """The subscription callback of ``echo``: select, filter, format and print a message."""
 
     def __init__(self, ns: argparse.Namespace):
+        from kin_ros.interfaces.message_fields import select_field
         from kin_ros.interfaces.yaml_emitter import (
             DEFAULT_TRUNCATE_LENGTH,
             message_to_csv,
             message_to_yaml,
             reference_yaml,
-            select_field,
         )
         self.ns = ns
         self.to_yaml, self.to_csv, self.dump = message_to_yaml, message_to_csv, reference_yaml
