@@ -21,16 +21,17 @@ from kin_ros.interfaces.errors import (
     MessageValueError,
     UnknownTypeError,
 )
-from kin_ros.interfaces.message_fields import select_field
-from kin_ros.interfaces.message_fill import message_from_yaml, set_message_fields
-from kin_ros.interfaces.message_yaml import get_message_class
-from kin_ros.interfaces.types import message_class, split_type_name, type_name_of
-from kin_ros.interfaces.yaml_emitter import (
+from kin_ros.interfaces.message_yaml import (
     DEFAULT_TRUNCATE_LENGTH,
+    get_message_class,
+    message_from_yaml,
     message_to_csv,
     message_to_ordereddict,
     message_to_yaml,
+    select_field,
+    set_message_fields,
 )
+from kin_ros.interfaces.types import message_class, split_type_name, type_name_of
 
 __all__ = ['DEFAULT_TRUNCATE_LENGTH', 'DefinitionError', 'InterfaceError', 'MessageValueError',
            'UnknownTypeError', 'get_message_class', 'message_class', 'message_from_yaml',
