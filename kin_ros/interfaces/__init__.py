@@ -6,7 +6,10 @@
 - ``qos``: a subscription QoS adapted to the publishers' offers;
 - ``discovery``: polling a node's graph for topics with publishers;
 - ``fields``: message fields read into the core's types, duck-typed;
-- ``message_yaml``: message <-> YAML, as ``ros2 topic echo/pub``.
+- ``message_yaml``: message <-> YAML, as ``ros2 topic echo/pub``, gathered from
+  ``yaml_emitter`` (message -> YAML, CSV), ``message_fill`` (YAML -> message),
+  ``yaml_bounded`` (command-line YAML within budgets) and ``message_fields`` (the fields of
+  message classes, ``--field`` selection).
 
 Importing this package never imports rclpy (the generated message classes are imported by name
 when asked for; ``qos`` imports rclpy when it builds a profile). See docs/architecture.md.
