@@ -109,7 +109,7 @@ class Harness:
         from rclpy.serialization import serialize_message
         from tf2_msgs.msg import TFMessage
 
-        from kin_ros.ros.rclpy_internals import SubscriptionPoller, drain
+        from kin_ros.ros.rclpy_internals import SubscriptionPoller, drain, raw_publisher
         self.rclpy, self._drain = rclpy, drain
         from rclpy.signals import SignalHandlerOptions
         self.ctx = rclpy.Context()
@@ -132,7 +132,7 @@ class Harness:
             sub.slot = slot
             self.subs.append(sub)
         self.poller = SubscriptionPoller(self.subs, self.ctx)
-        self.pubs = [self.node.create_publisher(Twist, f'/r{i}/cmd_vel', 10).handle
+        self.pubs = [raw_publisher(self.node.create_publisher(Twist, f'/r{i}/cmd_vel', 10))
                      for i in range(n)]
         twist = Twist()
         twist.linear.x, twist.angular.z = 0.2, 0.1
@@ -149,8 +149,8 @@ class Harness:
             if now >= end:
                 return
             if now >= next_cmd:
-                for pub in self.pubs:
-                    pub.publish_raw(self.cmd_raw)
+                for send in self.pubs:
+                    send(self.cmd_raw)
                 next_cmd = now + 0.1
             for sub in self.poller.ready(20_000_000):
                 slot = sub.slot
@@ -161,7 +161,7 @@ class Harness:
                     if not self.first[slot]:
                         self.first[slot] = time.monotonic()
                     self.last[slot] = raw
-                self._drain(sub, take, 1000)
+                self._drain(sub, take, 1000, context=self.ctx)
 
     def all_seen(self) -> bool:
         return all(self.first)

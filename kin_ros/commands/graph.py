@@ -206,23 +206,26 @@ class Drain:
     behind at 1 kHz. ``Drain(fn)`` runs ``fn(msg, info)`` for the message the executor took,
     then takes the ones already queued itself, in order (at most ``limit`` per wake-up).
     ``info`` is rclpy's message info (``source_timestamp``, ``received_timestamp``, ...).
+    A take that fails while the node's context is up raises.
     """
 
     def __init__(self, fn: Callable[[Any, Any], None], limit: int = 1000):
         self.fn = fn
         self.limit = limit
         self.subscription: Any = None
+        self.context: Any = None
 
     def __call__(self, msg: Any, info: Any) -> None:
         self.fn(msg, info)
         sub = self.subscription
         if sub is None:
             return
-        drain(sub, self.fn, self.limit)
+        drain(sub, self.fn, self.limit, context=self.context)
 
     def subscribe(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile,
                   **kwargs: Any) -> Any:
         """Create the subscription on ``node`` with this callback; return it."""
+        self.context = node.context
         self.subscription = node.create_subscription(msg_type, topic, self, qos, **kwargs)
         return self.subscription
 

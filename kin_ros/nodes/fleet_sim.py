@@ -64,7 +64,6 @@ from kin_ros.nodes.sim_base import (
     CMD_DEPTH,
     DECORATION_RATE_HZ,
     VehicleSim,
-    _PolledGroup,
     _SimClock,
 )
 from kin_ros.ros.conversions import (
@@ -74,10 +73,12 @@ from kin_ros.ros.conversions import (
     update_odometry,
 )
 from kin_ros.ros.rclpy_internals import (
+    PolledGroup,
     SubscriptionPoller,
     declare_quietly,
     detach_time_source,
     drain,
+    raw_publisher,
 )
 
 __all__ = ['FLEET_WIDE', 'FleetDiffDrive', 'FleetAckermann', 'FleetSim', 'ROBOT_TYPES']
@@ -122,7 +123,7 @@ class _FleetRobot:
         self.layout_dirty = True
         qos = QoSProfile(depth=10)
         cmd_type = TwistStamped if c.use_stamped_vel else Twist
-        polled = _PolledGroup()
+        polled = PolledGroup()
         self._cmd_sub = self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd_vel,
                                                  QoSProfile(depth=CMD_DEPTH), raw=True,
                                                  callback_group=polled, **_NO_EVENTS_SUB)
@@ -224,7 +225,7 @@ class FleetSim:
             self._clock_sub = node.create_subscription(
                 Clock, '/clock', self._on_clock,
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
-                callback_group=_PolledGroup())
+                callback_group=PolledGroup())
             self._clock_poller = SubscriptionPoller([self._clock_sub], node.context)
         self._poller = SubscriptionPoller([r._cmd_sub for r in robots], node.context)
         self._pose_poller = SubscriptionPoller([r._pose_sub for r in robots], node.context)
@@ -309,8 +310,9 @@ class FleetSim:
         self._joint = Buffers(joints)
         self._joint_stamp = field_bytes(joint_stamps)
         self._joint_fields = field_bytes(joint_fields)
-        self._odom_handles = [r.odom_pub.handle for r in self.robots]
-        self._joint_handles = [r.joint_pub.handle for r in self.robots]
+        self._odom_sends = [raw_publisher(r.odom_pub) for r in self.robots]
+        self._joint_sends = [raw_publisher(r.joint_pub) for r in self.robots]
+        self._tf_send = raw_publisher(self.tf_pub)
         self._decorated = [r for r in self.robots if r.truth_pub is not None
                            or r.config.publish_path or r.config.publish_markers]
         self._layout_tf()
@@ -355,7 +357,7 @@ class FleetSim:
         for sub in self._poller.ready(0):
             r = self._robot_of_sub[id(sub)]
             r._command = None
-            drain(sub, r.on_cmd_vel_raw, CMD_DEPTH)
+            drain(sub, r.on_cmd_vel_raw, CMD_DEPTH, context=r.context)
             if r._command is not None:
                 commands[self._index[id(r)]] = r._command
         return commands
@@ -364,7 +366,7 @@ class FleetSim:
         """Teleport the robots that have an ``initialpose`` queued (the last one wins)."""
         for sub in self._pose_poller.ready(0):
             r = self._robot_of_pose_sub[id(sub)]
-            drain(sub, lambda msg, info, r=r: r._on_initial_pose(msg), 10)
+            drain(sub, lambda msg, info, r=r: r._on_initial_pose(msg), 10, context=r.context)
 
     # The step.
     def step(self, now: int, commands: dict[int, VelocityCommand] | None = None) -> bool:
@@ -438,12 +440,12 @@ class FleetSim:
         if self.sink is not None:
             self._to_sink(tf.size > 0)
         else:
-            for handle, data in zip(self._odom_handles, self._odom.pieces()):
-                handle.publish_raw(data)
-            for handle, data in zip(self._joint_handles, self._joint.pieces()):
-                handle.publish_raw(data)
+            for send, data in zip(self._odom_sends, self._odom.pieces()):
+                send(data)
+            for send, data in zip(self._joint_sends, self._joint.pieces()):
+                send(data)
             if tf.size:
-                self.tf_pub.handle.publish_raw(self._tf.data.tobytes())
+                self._tf_send(self._tf.data.tobytes())
         if tf.size:
             self.counts['/tf'] += 1
         if self.clock_pub is not None:
@@ -520,7 +522,8 @@ class FleetSim:
         while not stop.is_set():
             if not self._clock_poller.ready(100_000_000):
                 continue
-            drain(self._clock_sub, lambda msg, info: self._on_clock(msg), 10)
+            drain(self._clock_sub, lambda msg, info: self._on_clock(msg), 10,
+                  context=self.node.context)
             now = self._sim_now
             if due is None or now < due - period_ns:   # first tick, or time jumped back
                 due = now

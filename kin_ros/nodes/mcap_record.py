@@ -197,7 +197,7 @@ class McapRecorder(Node):
         for sub in list(self._recorded.values()):
             if taken >= limit:
                 break
-            taken += drain(sub, sub.callback, limit - taken)
+            taken += drain(sub, sub.callback, limit - taken, context=self.context)
         return taken
 
     def _callback(self, topic: str):

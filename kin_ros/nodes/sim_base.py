@@ -33,7 +33,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -68,7 +68,7 @@ from kin_ros.ros.conversions import (
     update_odometry,
     update_pose2d_transform,
 )
-from kin_ros.ros.rclpy_internals import drain
+from kin_ros.ros.rclpy_internals import PolledGroup, drain
 
 __all__ = ['ParamSpec', 'CommonConfig', 'COMMON_PARAMETERS', 'VehicleSim', 'LIMIT_FIELDS',
            'descriptor', 'frame_prefix']
@@ -80,19 +80,6 @@ CMD_DEPTH = 10
 #: A step this many periods (and at least ``LATE_MIN_S``) after the last one is logged as late.
 LATE_PERIODS = 5
 LATE_MIN_S = 0.1
-
-
-class _PolledGroup(CallbackGroup):
-    """A callback group the executor never runs: its entities are polled by the node."""
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -179,7 +166,7 @@ class VehicleSim(Node):
         cmd_type = TwistStamped if c.use_stamped_vel else Twist
         self._cmd_sub = self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd_vel,
                                                  QoSProfile(depth=CMD_DEPTH),
-                                                 callback_group=_PolledGroup())
+                                                 callback_group=PolledGroup())
         self.create_subscription(PoseWithCovarianceStamped, 'initialpose',
                                  self._on_initial_pose, qos, callback_group=self._sim_group)
         self.create_service(Trigger, '~/reset', self._on_reset, callback_group=self._sim_group)

@@ -221,7 +221,8 @@ class TransformListener:
         callback keeps the listener ahead of its queue (see bench/ros_tf.py).
         """
         insert = self._insert_all
-        return drain(sub, lambda msg, info: insert(msg, static), limit, DRAIN_BUDGET_S)
+        return drain(sub, lambda msg, info: insert(msg, static), limit,
+                     context=self._sub_node.context, budget_s=DRAIN_BUDGET_S)
 
     def _ahead_of_clock(self, msg: Any, rejection: Rejection) -> bool:
         """Say whether ``msg`` was refused because its frame holds data from before a jump.

@@ -14,7 +14,6 @@ so that ``kin_ros.bag`` uses them without rclpy, and re-exported here.
 
 from __future__ import annotations
 
-import os
 from typing import Sequence
 
 from builtin_interfaces.msg import Duration as DurationMsg
@@ -25,7 +24,6 @@ from geometry_msgs.msg import Transform as TransformMsg
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.time import Time
-from std_msgs.msg import Header
 
 from kin_ros.geometry import Quaternion, Transform
 from kin_ros.interfaces.fields import (
@@ -36,6 +34,7 @@ from kin_ros.interfaces.fields import (
     transform_from_msg,
     vector3_from_msg,
 )
+from kin_ros.ros.rclpy_internals import FIELD_CHECKS, transform_stamped, transform_stamped_values
 
 __all__ = [
     'ns_to_time_msg', 'time_msg_to_ns', 'time_to_ns', 'duration_to_ns',
@@ -49,9 +48,6 @@ __all__ = [
 ]
 
 _NS_PER_S = 1_000_000_000
-#: rosidl's switch for field checks in generated message classes (read once, as they do).
-_CHECK_FIELDS = os.getenv('ROS_PYTHON_CHECK_FIELDS', default='') == '1'
-_new = object.__new__
 
 
 def ns_to_time_msg(stamp_ns: int) -> TimeMsg:
@@ -137,14 +133,13 @@ def pose_tuple_to_transform_stamped(pose: tuple[float, ...], parent: str, child:
     """Build a ``TransformStamped`` from the core's ``(qw, qx, qy, qz, tx, ty, tz)`` tuple.
 
     The fast path of lookups (no ``Transform`` object); ``parent`` goes to ``header.frame_id``.
-    The generated constructors cost about 20 us here (six nested ``__init__`` with defaults,
-    each field through its checking setter); this fills the same slots directly with values
-    of the declared types, so the message is the one the constructors would build (about 1 us).
-    With ``ROS_PYTHON_CHECK_FIELDS=1`` it takes the checked path.
+    The message is the one the constructors would build, filled through rosidl's slots
+    (``rclpy_internals.transform_stamped``); with ``ROS_PYTHON_CHECK_FIELDS=1``, or frame
+    ids that are not ``str``, it takes the checked constructors.
     """
     qw, qx, qy, qz, tx, ty, tz = pose
     sec, nanosec = divmod(int(stamp_ns), _NS_PER_S)
-    if _CHECK_FIELDS or not (isinstance(parent, str) and isinstance(child, str)):
+    if FIELD_CHECKS or not (isinstance(parent, str) and isinstance(child, str)):
         msg = TransformStamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         msg.header.frame_id = parent
@@ -153,33 +148,16 @@ def pose_tuple_to_transform_stamped(pose: tuple[float, ...], parent: str, child:
         tr.x, tr.y, tr.z = float(tx), float(ty), float(tz)
         rot.x, rot.y, rot.z, rot.w = float(qx), float(qy), float(qz), float(qw)
         return msg
-    stamp = _new(TimeMsg)
-    stamp._sec, stamp._nanosec, stamp._check_fields = sec, nanosec, False
-    header = _new(Header)
-    header._stamp, header._frame_id, header._check_fields = stamp, parent, False
-    tr = _new(Vector3)
-    tr._x, tr._y, tr._z, tr._check_fields = float(tx), float(ty), float(tz), False
-    rot = _new(QuaternionMsg)
-    rot._x, rot._y, rot._z, rot._w = float(qx), float(qy), float(qz), float(qw)
-    rot._check_fields = False
-    transform = _new(TransformMsg)
-    transform._translation, transform._rotation, transform._check_fields = tr, rot, False
-    msg = _new(TransformStamped)
-    msg._header, msg._child_frame_id, msg._transform, msg._check_fields = (
-        header, child, transform, False)
-    return msg
+    return transform_stamped(sec, nanosec, parent, child, float(tx), float(ty), float(tz),
+                             float(qx), float(qy), float(qz), float(qw))
 
 
 def pose_tuple_from_transform_stamped(
         msg: TransformStamped) -> tuple[tuple[float, ...], str, str, int]:
     """Split a ``TransformStamped`` into ``((qw, qx, qy, qz, tx, ty, tz), parent, child, ns)``."""
-    try:  # the generated classes' slots: the insert path, about 1.5x cheaper than properties
-        tr, header = msg._transform, msg._header
-        r, t, stamp = tr._rotation, tr._translation, header._stamp
-        return ((r._w, r._x, r._y, r._z, t._x, t._y, t._z), header._frame_id,
-                msg._child_frame_id, stamp._sec * _NS_PER_S + stamp._nanosec)
-    except AttributeError:  # another object with the same fields
-        pass
+    values = transform_stamped_values(msg)   # the generated classes' slots: the insert path
+    if values is not None:
+        return values
     r, t, stamp = msg.transform.rotation, msg.transform.translation, msg.header.stamp
     return ((r.w, r.x, r.y, r.z, t.x, t.y, t.z), msg.header.frame_id, msg.child_frame_id,
             stamp.sec * _NS_PER_S + stamp.nanosec)
