@@ -2,7 +2,7 @@
 
 Pure (argparse only, no rclpy), so that every console script, also ``demo`` and ``kin_ros``,
 reports a bad argument the same way: one line ``PROG: error: ...`` on stderr, exit status 2.
-``kin_ros.ros.runtime`` builds on it.
+``kin_ros.nodes.runtime`` builds on it.
 """
 
 from __future__ import annotations

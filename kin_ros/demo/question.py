@@ -21,7 +21,7 @@ from rclpy.time import Time
 
 from kin_ros.ros import Buffer, TransformListener
 from kin_ros.ros.conversions import point_from_msg, point_to_msg, time_msg_to_ns
-from kin_ros.ros.frame_graph import EdgeStats, FrameGraphRecorder
+from kin_ros.tree.frame_graph import EdgeStats, FrameGraphRecorder
 
 __all__ = ['Answer', 'LiveQuestion']
 

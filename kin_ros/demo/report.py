@@ -2,8 +2,8 @@
 
 Distances come from each robot's ``<ns>/odom`` positions (metres, summed segment lengths);
 final poses are ``T_world_<ns>/base_link`` from ``buffer_from_bag`` at the last common time.
-``trajectories.png`` is ``kin_ros.bag.plot``'s picture; ``frames.png`` is ``kin_ros.ros``'s tree
-drawing of what the listener received.
+``trajectories.png`` is ``kin_ros.bag.plot``'s picture; ``frames.png`` is
+``kin_ros.tree.drawing``'s tree drawing of what the listener received.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ def write_pictures(bag: Path, edges: list, trajectories_png: Path,
                    frames_png: Path) -> list[Path]:
     """Write both pictures; return the paths written (a failing one is reported, not fatal)."""
     from kin_ros.bag.plot import plot_trajectories
-    from kin_ros.ros.frame_graph import render_tree_png
+    from kin_ros.tree.drawing import render_tree_png
 
     written = []
     plot_trajectories(bag, trajectories_png)

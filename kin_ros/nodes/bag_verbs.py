@@ -2,7 +2,7 @@
 
 The flags are spelled as rosbag2 Jazzy's ``ros2 bag record`` / ``ros2 bag play`` spell them
 (``ros2bag/verb/record.py``, ``play.py``); the work is done by ``mcap_record``'s and
-``mcap_replay``'s nodes (``McapRecorder``, ``McapReplay``) under ``kin_ros.ros.runtime.run``, so
+``mcap_replay``'s nodes (``McapRecorder``, ``McapReplay``) under ``kin_ros.nodes.runtime.run``, so
 Ctrl-C, the finished file and the exit status are the executables'. Storage is MCAP only
 (``-s mcap``). ``--qos-profile-overrides-path`` takes rosbag2's YAML: topic -> ``history``,
 ``depth``, ``reliability``, ``durability``, ``liveliness``, ``deadline``, ``lifespan``,
@@ -164,7 +164,7 @@ def _record_config(ns: argparse.Namespace):
 def record(ns: argparse.Namespace, exiting: bool) -> int:
     """Run ``kin_ros bag record`` (parsed by ``add_record_arguments``); return the status."""
     from kin_ros.nodes.mcap_record import RECORD_FAILURES, start_recording
-    from kin_ros.ros.runtime import run
+    from kin_ros.nodes.runtime import run
     return run('kin_ros bag record', [], start_recording, parse=lambda _own: _record_config(ns),
                failures=RECORD_FAILURES, exiting=exiting)
 
@@ -227,6 +227,6 @@ def _play_config(ns: argparse.Namespace):
 def play(ns: argparse.Namespace, exiting: bool) -> int:
     """Run ``kin_ros bag play`` (parsed by ``add_play_arguments``); return the status."""
     from kin_ros.nodes.mcap_replay import REPLAY_FAILURES, start_replay
-    from kin_ros.ros.runtime import run
+    from kin_ros.nodes.runtime import run
     return run('kin_ros bag play', [], start_replay, parse=lambda _own: _play_config(ns),
                failures=REPLAY_FAILURES, exiting=exiting)

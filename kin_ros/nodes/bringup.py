@@ -64,8 +64,8 @@ from kin_ros.geometry import Quaternion, Transform
 from kin_ros.nodes.ackermann_sim import AckermannSim
 from kin_ros.nodes.diff_drive_sim import DiffDriveSim
 from kin_ros.nodes.drive_pattern import DrivePattern
+from kin_ros.nodes.runtime import ArgumentParser, Spin, UsageError, run
 from kin_ros.paths import config_path
-from kin_ros.ros.runtime import ArgumentParser, Spin, UsageError, run
 
 __all__ = ['BringupConfig', 'FleetEntry', 'NodeEntry', 'NODE_TYPES', 'RobotEntry', 'create_fleet',
            'create_nodes', 'load_config', 'main', 'shard_config']

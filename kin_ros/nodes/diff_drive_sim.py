@@ -17,9 +17,9 @@ from visualization_msgs.msg import Marker
 
 from kin_ros.models import DiffDrive, DiffDriveSimulator, SimState, SkidSteer
 from kin_ros.models.sim_config import DIFF_DRIVE_PARAMETERS
+from kin_ros.nodes.runtime import run_node
 from kin_ros.nodes.sim_base import VehicleSim
 from kin_ros.ros.conversions import box_marker
-from kin_ros.ros.runtime import run_node
 
 __all__ = ['DiffDriveSim', 'main']
 

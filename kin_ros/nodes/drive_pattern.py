@@ -20,8 +20,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 import yaml
 
+from kin_ros.nodes.runtime import run_node
 from kin_ros.ros.conversions import twist_msg
-from kin_ros.ros.runtime import run_node
 
 __all__ = ['Segment', 'PATTERNS', 'pattern_segments', 'parse_segments', 'PatternPlayer',
            'DrivePattern', 'main']

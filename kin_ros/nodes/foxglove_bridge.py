@@ -22,8 +22,8 @@ from rclpy.parameter import Parameter
 
 from kin_ros.live.front import DEFAULT_ALLOWED_ORIGINS
 from kin_ros.live.server import FrontOptions, LiveServer, LiveServerError, tls_context
+from kin_ros.nodes.runtime import Spin, run
 from kin_ros.ros.foxglove_bridge_core import BridgeConfig, FoxgloveBridgeCore, TopicFilter
-from kin_ros.ros.runtime import Spin, run
 
 __all__ = ['FoxgloveBridge', 'read_config', 'main']
 

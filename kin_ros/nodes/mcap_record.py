@@ -36,8 +36,8 @@ from kin_ros.interfaces.discovery import TopicDiscovery
 from kin_ros.interfaces.errors import InterfaceError
 from kin_ros.interfaces.qos import adapt_to_offers
 from kin_ros.interfaces.types import message_class
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.ros.rclpy_internals import drain
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.units import format_bytes
 
 __all__ = ['RECORD_FAILURES', 'RecordConfig', 'McapRecorder', 'parse_command_line', 'main',

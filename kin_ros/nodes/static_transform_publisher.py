@@ -24,9 +24,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from kin_ros.geometry import Quaternion, Transform
+from kin_ros.nodes.runtime import ArgumentParser, run
 from kin_ros.ros.broadcasters import StaticTransformBroadcaster
 from kin_ros.ros.conversions import to_transform_stamped
-from kin_ros.ros.runtime import ArgumentParser, run
 
 __all__ = ['StaticTransformSpec', 'StaticTransformPublisher', 'parse_command_line',
            'specs_from_parameters', 'main']

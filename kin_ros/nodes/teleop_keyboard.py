@@ -19,8 +19,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from kin_ros.nodes.runtime import Ending, Spin, run
 from kin_ros.ros.conversions import twist_msg
-from kin_ros.ros.runtime import Ending, Spin, run
 
 __all__ = ['HELP', 'MOVE_KEYS', 'SPEED_KEYS', 'TeleopState', 'apply_key', 'twist_of',
            'TeleopKeyboard', 'main']

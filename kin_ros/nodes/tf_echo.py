@@ -30,9 +30,9 @@ import warnings
 import numpy as np
 from rclpy.node import Node
 
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.ros.buffer import Buffer
 from kin_ros.ros.listener import TransformListener
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.tree import TransformException
 
 __all__ = ['TfEcho', 'format_transform', 'main']

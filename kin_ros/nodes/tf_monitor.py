@@ -14,11 +14,11 @@ from typing import Sequence
 
 from rclpy.node import Node
 
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, UsageError, run
 from kin_ros.ros.buffer import Buffer
-from kin_ros.ros.frame_graph import EdgeStats, FrameGraphRecorder
 from kin_ros.ros.listener import TransformListener
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
 from kin_ros.tree import TransformException
+from kin_ros.tree.frame_graph import EdgeStats, FrameGraphRecorder
 
 __all__ = ['TfMonitor', 'format_report', 'main']
 

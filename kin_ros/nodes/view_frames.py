@@ -19,11 +19,11 @@ from typing import Sequence
 
 from rclpy.node import Node
 
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, UsageError, run
 from kin_ros.ros.buffer import Buffer
-from kin_ros.ros.frame_graph import FrameGraphRecorder, frames_dot, frames_yaml, render_tree_png
-from kin_ros.ros.frames_drawing import frame_poses_in, plot_frames
 from kin_ros.ros.listener import TransformListener
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
+from kin_ros.tree.drawing import frame_poses_in, plot_frames, render_tree_png
+from kin_ros.tree.frame_graph import FrameGraphRecorder, frames_dot, frames_yaml
 
 __all__ = ['ViewFrames', 'write_outputs', 'main']
 

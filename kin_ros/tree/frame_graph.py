@@ -1,24 +1,22 @@
-"""The transform tree as observed on the wire: per-edge statistics, YAML, DOT and a PNG.
+"""The transform tree as observed on the wire: per-edge statistics, tf2's YAML and DOT.
 
-``FrameGraphRecorder`` counts the ``TransformStamped`` messages of each child frame (parent,
-broadcaster, rate, oldest and most recent stamp). ``frames_yaml`` writes tf2's
-``allFramesAsYAML`` layout; ``frames_dot`` Graphviz DOT text as tf2's ``view_frames`` does;
-``render_tree_png`` draws the same tree with matplotlib, so no Graphviz is needed.
+``FrameGraphRecorder`` counts the transform messages of each child frame (parent,
+broadcaster, rate, oldest and most recent stamp, receive delays). ``frame_infos`` turns its
+edges into :class:`~kin_ros.tree.introspection.FrameInfo`, so ``frames_yaml`` and
+``frames_dot`` are the buffer's writers (tf2's ``allFramesAsYAML`` fields and rate rule);
+``kin_ros.tree.drawing.render_tree_png`` draws the same edges.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 import threading
+from typing import Any
 
-from geometry_msgs.msg import TransformStamped
-import yaml
+from kin_ros.tree.introspection import FrameInfo, frames_as_dot, frames_as_yaml
+from kin_ros.units import rate_hz
 
-from kin_ros.ros.conversions import time_msg_to_ns
-from kin_ros.tree.introspection import dot_text
-
-__all__ = ['EdgeStats', 'FrameGraphRecorder', 'frames_yaml', 'frames_dot', 'render_tree_png']
+__all__ = ['EdgeStats', 'FrameGraphRecorder', 'frame_infos', 'frames_yaml', 'frames_dot']
 
 
 @dataclass
@@ -38,16 +36,25 @@ class EdgeStats:
 
     @property
     def rate_hz(self) -> float:
-        """Messages per second over the stamps seen (tf2 reports 10000 for static)."""
+        """tf2's rate (Hz): messages over the span of their stamps, at least 100 us.
+
+        A static edge reads as tf2 shows one: one sample over the floor, 10000 Hz.
+        """
         if self.static:
-            return 10000.0
-        span = (self.newest_ns - self.oldest_ns) * 1e-9
-        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+            return rate_hz(1, 0)
+        return rate_hz(self.count, self.newest_ns - self.oldest_ns)
 
     @property
     def buffer_length_s(self) -> float:
-        """Seconds between the oldest and most recent stamp."""
+        """Seconds between the oldest and most recent stamp (0 for a static edge)."""
         return 0.0 if self.static else (self.newest_ns - self.oldest_ns) * 1e-9
+
+    def info(self) -> FrameInfo:
+        """Return the edge as the buffer's ``FrameInfo`` of its child frame."""
+        return FrameInfo(frame=self.child, parent=self.parent, authority=self.broadcaster,
+                         static=self.static, samples=self.count,
+                         latest_stamp_ns=self.newest_ns, oldest_stamp_ns=self.oldest_ns,
+                         rate_hz=0.0 if self.static else self.rate_hz)
 
 
 class FrameGraphRecorder:
@@ -59,16 +66,20 @@ class FrameGraphRecorder:
         self._edges: dict[str, EdgeStats] = {}
         self._lock = threading.Lock()
 
-    def add(self, msg: TransformStamped, authority: str, static: bool, now_ns: int) -> None:
-        """Record one message received at ``now_ns`` (the node clock, ns)."""
-        stamp_ns = time_msg_to_ns(msg.header.stamp)
-        child = msg.child_frame_id
+    def add(self, msg: Any, authority: str, static: bool, now_ns: int) -> None:
+        """Record one message received at ``now_ns`` (the node clock, ns).
+
+        ``msg`` has ``geometry_msgs/TransformStamped``'s fields (``header.stamp.sec``,
+        ``.nanosec``, ``header.frame_id``, ``child_frame_id``).
+        """
+        stamp = msg.header.stamp
+        stamp_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+        parent, child = msg.header.frame_id, msg.child_frame_id
         with self._lock:
             edge = self._edges.get(child)
-            if edge is None or edge.parent != msg.header.frame_id or edge.static != static:
-                edge = EdgeStats(msg.header.frame_id, child, authority, static,
-                                 oldest_ns=stamp_ns, newest_ns=stamp_ns,
-                                 first_receive_ns=now_ns)
+            if edge is None or edge.parent != parent or edge.static != static:
+                edge = EdgeStats(parent, child, authority, static, oldest_ns=stamp_ns,
+                                 newest_ns=stamp_ns, first_receive_ns=now_ns)
                 self._edges[child] = edge
             edge.count += 1
             edge.broadcaster = authority
@@ -92,139 +103,20 @@ class FrameGraphRecorder:
             self._edges.clear()
 
 
+def frame_infos(edges: list[EdgeStats]) -> dict[str, FrameInfo]:
+    """Return the buffer's ``FrameInfo`` of each edge's child frame, by frame id."""
+    return {e.child: e.info() for e in edges}
+
+
 def frames_yaml(edges: list[EdgeStats]) -> str:
-    """Return tf2's frames YAML, one mapping per child frame (times in seconds).
+    """Return tf2's frames YAML of the edges, each entry with a ``static`` key added.
 
-    Keys: ``parent, broadcaster, rate, most_recent_transform, oldest_transform,
-    buffer_length`` as tf2 writes them, plus ``static``.
+    The buffer's ``all_frames_as_yaml`` text (tf2's fields, rate rule and quoting: a static
+    frame shows rate 10000 and stamps 0) with ``static: true|false`` last in each entry.
     """
-    doc = {}
-    for e in edges:
-        doc[e.child] = {
-            'parent': e.parent,
-            'broadcaster': e.broadcaster,
-            'rate': round(e.rate_hz, 3),
-            'most_recent_transform': round(e.newest_ns * 1e-9, 6),
-            'oldest_transform': round(e.oldest_ns * 1e-9, 6),
-            'buffer_length': round(e.buffer_length_s, 3),
-            'static': e.static,
-        }
-    return yaml.safe_dump(doc, sort_keys=True, default_flow_style=False)
+    return frames_as_yaml(frame_infos(edges), mark_static=True)
 
 
-def _edge_label(e: EdgeStats) -> str:
-    return (f'Broadcaster: {dot_text(e.broadcaster)}\\nAverage rate: {e.rate_hz:.3f}\\n'
-            f'Most recent transform: {e.newest_ns * 1e-9:.3f}\\n'
-            f'Oldest transform: {e.oldest_ns * 1e-9:.3f}\\n'
-            f'Buffer length: {e.buffer_length_s:.3f}' + ('\\nstatic' if e.static else ''))
-
-
-def frames_dot(edges: list[EdgeStats], now_ns: int | None = None) -> str:
-    """Return the tree as Graphviz DOT, each edge labelled as tf2's ``view_frames`` does."""
-    lines = ['digraph G {']
-    for e in edges:
-        lines.append(f'"{dot_text(e.parent)}" -> "{dot_text(e.child)}"'
-                     f'[label=" {_edge_label(e)}\\n"];')
-    if now_ns is not None:
-        lines.append('edge [style=invis];')
-        lines.append(' subgraph cluster_legend { style=bold; color=black; label ="view_frames '
-                     'Result";')
-        lines.append(f'"Recorded at time: {now_ns * 1e-9:.3f}"[ shape=plaintext ] ;')
-        lines.append('}')
-    lines.append('}')
-    return '\n'.join(lines) + '\n'
-
-
-def _layout(edges: list[EdgeStats]) -> dict[str, tuple[float, float]]:
-    """Place roots at the top and children below, leaves spread evenly (x, depth).
-
-    Iterative (a deep chain of frames is as easy as a wide tree); a frame met again through
-    a loop is placed once.
-    """
-    children: dict[str, list[str]] = {}
-    parents = {}
-    for e in edges:
-        children.setdefault(e.parent, []).append(e.child)
-        parents[e.child] = e.parent
-    nodes = sorted(set(children) | set(parents))
-    roots = [n for n in nodes if n not in parents] or nodes[:1]
-    pos: dict[str, tuple[float, float]] = {}
-    next_x = 0.0
-    seen: set[str] = set()
-    for start in sorted(roots) + nodes:   # then frames only reachable through a loop
-        if start in seen:
-            continue
-        seen.add(start)
-        # (node, depth, kids to place, x of the kids placed)
-        stack = [(start, 0, sorted(k for k in children.get(start, [])), [])]
-        while stack:
-            node, depth, kids, xs = stack[-1]
-            while kids and kids[0] in seen:
-                xs.append(pos.get(kids.pop(0), (next_x, 0.0))[0])
-            if kids:
-                kid = kids.pop(0)
-                seen.add(kid)
-                stack.append((kid, depth + 1, sorted(children.get(kid, [])), []))
-                continue
-            stack.pop()
-            if xs:
-                x = (min(xs) + max(xs)) / 2
-            else:
-                x = next_x
-                next_x += 1.0
-            pos[node] = (x, float(depth))
-            if stack:
-                stack[-1][3].append(x)
-    return pos
-
-
-#: The largest figure side (inches): at 110 dpi well under Agg's 2**16 pixels.
-_MAX_FIGURE_IN = 250.0
-#: Past this many edges the edge labels (broadcaster, rate) are left out: unreadable anyway.
-_MAX_LABELLED_EDGES = 200
-
-
-def render_tree_png(edges: list[EdgeStats], path: str | Path, title: str = '') -> Path:
-    """Draw the frame tree with matplotlib (boxes, arrows parent -> child, edge labels).
-
-    A tree of more than 200 edges is drawn without edge labels, on at most 250 x 250 inches.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    pos = _layout(edges)
-    width = max(1.0, max((x for x, _ in pos.values()), default=0.0) + 1.0)
-    depth = max(1.0, max((y for _, y in pos.values()), default=0.0) + 1.0)
-    fig = Figure(figsize=(min(_MAX_FIGURE_IN, max(6.0, 2.6 * width)),
-                          min(_MAX_FIGURE_IN, max(3.0, 2.2 * depth))))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.set_axis_off()
-    labelled = len(edges) <= _MAX_LABELLED_EDGES
-    for e in edges:
-        (x0, y0), (x1, y1) = pos[e.parent], pos[e.child]
-        ax.annotate('', xy=(x1, -y1 + 0.12), xytext=(x0, -y0 - 0.12),
-                    arrowprops={'arrowstyle': '->', 'color': 'grey', 'lw': 1.2})
-        if not labelled:
-            continue
-        if e.static:
-            label = f'{e.broadcaster}\nstatic'
-        else:
-            label = (f'{e.broadcaster}\n{e.rate_hz:.1f} Hz, {e.buffer_length_s:.2f} s\n'
-                     f'newest {e.newest_ns * 1e-9:.3f}\noldest {e.oldest_ns * 1e-9:.3f}')
-        # On the edge, nearer the child: siblings' labels then sit apart.
-        f = 0.6
-        ax.text(x0 + f * (x1 - x0), -(y0 + f * (y1 - y0)), label, fontsize=6.5, va='center',
-                ha='center', color='dimgrey',
-                bbox={'boxstyle': 'round,pad=0.2', 'facecolor': 'white', 'edgecolor': 'none',
-                      'alpha': 0.85})
-    for name, (x, y) in pos.items():
-        ax.text(x, -y, name, ha='center', va='center', fontsize=10,
-                bbox={'boxstyle': 'round,pad=0.4', 'facecolor': '#e8f0ff',
-                      'edgecolor': '#3060a0'})
-    ax.set_xlim(-0.7, width - 0.3)
-    ax.set_ylim(-depth + 0.4, 0.6)
-    ax.set_title(title or 'view_frames', fontsize=11)
-    out = Path(path)
-    fig.savefig(out, dpi=110, bbox_inches='tight')
-    return out
+def frames_dot(edges: list[EdgeStats], now_ns: int = 0) -> str:
+    """Return the edges as Graphviz DOT, as the buffer's ``to_dot`` writes its frames."""
+    return frames_as_dot(frame_infos(edges), now_ns)

@@ -10,6 +10,7 @@ import re
 
 from kin_ros.tree.cache import Cache, format_stamp
 from kin_ros.tree.store import Store, frame_arg, time_arg
+from kin_ros.units import rate_hz
 
 NO_AUTHORITY = 'no recorded authority'
 
@@ -18,8 +19,9 @@ NO_AUTHORITY = 'no recorded authority'
 class FrameInfo:
     """What the buffer holds about one child frame's transform to its parent.
 
-    Stamps in integer nanoseconds; ``rate_hz`` is tf2's estimate (samples over the span
-    they cover, spans under 100 us counted as 100 us); 0.0 for a static frame.
+    Stamps in integer nanoseconds; ``rate_hz`` is tf2's estimate (``kin_ros.units.rate_hz``:
+    samples over the span they cover, spans under 100 us counted as 100 us); 0.0 for a
+    static frame.
     """
 
     frame: str
@@ -40,10 +42,7 @@ class FrameInfo:
     def of(cls, frame: str, cache: Cache) -> 'FrameInfo':
         """Summarise a :mod:`kin_ros.tree.cache` cache (the caller holds the buffer's lock)."""
         latest, oldest, n = cache.latest_stamp(), cache.oldest_stamp(), len(cache)
-        if cache.static:
-            rate = 0.0
-        else:
-            rate = n * 1e9 / max(latest - oldest, 100_000)
+        rate = 0.0 if cache.static else rate_hz(n, latest - oldest)
         return cls(frame=frame, parent=cache.latest_parent(), authority=cache.authority,
                    static=cache.static, samples=n, latest_stamp_ns=latest,
                    oldest_stamp_ns=oldest, rate_hz=rate)
@@ -65,20 +64,23 @@ def yaml_key(s: str) -> str:
                                                    'on', 'off', '~') else _quote(s)
 
 
-def frames_as_yaml(infos: dict[str, FrameInfo], current_time_ns: int = 0) -> str:
+def frames_as_yaml(infos: dict[str, FrameInfo], current_time_ns: int = 0, *,
+                   mark_static: bool = False) -> str:
     """Format frame facts exactly as tf2's ``allFramesAsYAML`` does (``[]`` when empty).
 
-    As tf2, a static frame shows ``rate: 10000.000`` (one sample over tf2's 100 us floor) and
-    stamps ``0.000000``; ``transform_delay`` (seconds) only with ``current_time_ns``. Frame ids
+    The one frames YAML writer (the buffer's text, ``view_frames``' file). As tf2, a static
+    frame shows ``rate: 10000.000`` (one sample over tf2's 100 us floor) and stamps
+    ``0.000000``; ``transform_delay`` (seconds) only with ``current_time_ns``. Frame ids
     that are not plain names (``:``, quotes, newlines ...) are quoted, so none can forge an
-    entry.
+    entry. ``mark_static`` adds ``static: true|false`` last in each entry (a key tf2's
+    readers, which take keys by name, ignore).
     """
     if not infos:
         return '[]'
     lines = []
     for f, i in infos.items():
         latest, oldest = (0, 0) if i.static else (i.latest_stamp_ns, i.oldest_stamp_ns)
-        rate = 1e9 / 100_000 if i.static else i.rate_hz
+        rate = rate_hz(1, 0) if i.static else i.rate_hz
         lines.append(f'{yaml_key(f)}: ')
         lines.append(f'  parent: {_quote(i.parent)}')
         lines.append(f'  broadcaster: {_quote(i.authority or NO_AUTHORITY)}')
@@ -88,6 +90,8 @@ def frames_as_yaml(infos: dict[str, FrameInfo], current_time_ns: int = 0) -> str
         if current_time_ns:
             lines.append(f'  transform_delay: {(current_time_ns - latest) * 1e-9:.3f}')
         lines.append(f'  buffer_length: {(latest - oldest) * 1e-9:.3f}')
+        if mark_static:
+            lines.append(f'  static: {"true" if i.static else "false"}')
     return '\n'.join(lines) + '\n'
 
 
@@ -102,7 +106,11 @@ def _dot_id(s: str) -> str:
 
 
 def frames_as_dot(infos: dict[str, FrameInfo], current_time_ns: int = 0) -> str:
-    """Return a Graphviz ``digraph``: an edge parent -> child per frame, labelled like tf2's."""
+    """Return a Graphviz ``digraph``: an edge parent -> child per frame, labelled like tf2's.
+
+    The one frames DOT writer (the buffer's ``to_dot``, ``view_frames``' file); a static
+    frame's label says ``Static`` where a dynamic one gives its rate.
+    """
     out = ['digraph G {']
     if not infos:
         out.append('"no tf data received"')

@@ -41,6 +41,10 @@ ALLOWED = {
 for _helper in HELPERS:
     ALLOWED[_helper] = set()
 
+#: Modules that only re-export a module moved up the table, under its old name, for an importer
+#: not yet moved (module -> the one module it may import against the arrows).
+RE_EXPORTS = {'kin_ros.ros.runtime': 'kin_ros.nodes.runtime'}
+
 #: Packages that import, every module, with rclpy and the message packages blocked.
 WITHOUT_ROS = ['geometry', 'tree', 'models', 'interfaces', 'bag', 'live']
 #: Of those, the ones no import of rclpy reaches at all, not even a lazy one in a function.
@@ -102,6 +106,8 @@ def test_imports_follow_the_arrows():
                 continue
             target = _part(name)
             if target in (own, *HELPERS) or target in ALLOWED[own]:
+                continue
+            if RE_EXPORTS.get(module) == name:
                 continue
             wrong.append(f'{path.relative_to(ROOT.parent)}:{line}: {own or "kin_ros"} -> '
                          f'{name}')

@@ -50,8 +50,10 @@ def _sources():
         yield path.relative_to(PACKAGE.parent).as_posix(), path.read_text()
 
 
-#: rclpy below its public API; only kin_ros/ros/rclpy_internals.py may use it.
-INTERNALS = ('take_message', '_executor', '_rclpy', 'rclpy_implementation', '_rclpy_pybind11')
+#: rclpy and rosidl below their public API; only kin_ros/ros/rclpy_internals.py may use them.
+INTERNALS = ('take_message', '_executor', '_rclpy', 'rclpy_implementation', '_rclpy_pybind11',
+             'handle', 'publish_raw', '_check_fields', '_time_source', '_descriptors',
+             'can_execute', 'CallbackGroup')
 
 
 def test_rclpy_internals_are_used_in_one_module_only():
@@ -73,10 +75,10 @@ def test_rclpy_internals_are_used_in_one_module_only():
 
 
 def test_executables_start_through_the_runtime():
-    """No node module initialises, spins or shuts rclpy down itself."""
+    """No node module initialises, spins or shuts rclpy down itself (the runtime does)."""
     by_hand = {}
     for name, text in _sources():
-        if not name.startswith('kin_ros/nodes/'):
+        if not name.startswith('kin_ros/nodes/') or name == 'kin_ros/nodes/runtime.py':
             continue
         calls = {f'{node.func.value.id}.{node.func.attr}' for node in ast.walk(ast.parse(text))
                  if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)

@@ -1,4 +1,4 @@
-"""Every console script starts and stops the same way (kin_ros.ros.runtime).
+"""Every console script starts and stops the same way (kin_ros.nodes.runtime).
 
 Ctrl-C and SIGTERM end it cleanly (exit 0, no traceback); a bad argument or parameter ends it
 with exit status 2 and one line naming the program.
@@ -175,7 +175,7 @@ def test_every_console_script_exits_cleanly_on_sigint_after_start(spawn, probe, 
 LONG_CALLBACK = """
 import sys, time
 from rclpy.node import Node
-from kin_ros.ros.runtime import Spin, run
+from kin_ros.nodes.runtime import Spin, run
 
 
 def start(_options):
@@ -230,7 +230,7 @@ def test_ctrl_c_ends_spinning_between_callbacks_never_inside_one(spawn, tmp_path
 SPIN_TWICE = """
 import itertools
 from rclpy.node import Node
-from kin_ros.ros.runtime import init_ros, spin_nodes
+from kin_ros.nodes.runtime import init_ros, spin_nodes
 
 init_ros()
 node = Node('spin_twice')

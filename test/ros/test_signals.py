@@ -22,7 +22,7 @@ from test_clean_shutdown import START
 
 SPACINGS = (0.0, 0.02, 0.05, 0.1)
 
-#: `kin_ros` itself: its `bag record` runs under kin_ros.ros.runtime like the executables.
+#: `kin_ros` itself: its `bag record` runs under kin_ros.nodes.runtime like the executables.
 RUNS = dict(START, kin_ros=(
     lambda d: ['bag', 'record', '-o', str(d / 'cli_bag'), '/signals_unused'],
     lambda probe, out: 'mcap_record' in probe.node.get_node_names(), 0, 'mcap_record: wrote'))

@@ -16,7 +16,7 @@ from kin_ros.geometry import Quaternion, Transform
 import kin_ros.ros as kr
 from kin_ros.ros import Buffer, StaticTransformBroadcaster, TransformListener
 from kin_ros.ros.conversions import ns_to_time_msg, to_transform_stamped
-from kin_ros.ros.frames_drawing import frame_poses_in, plot_frames
+from kin_ros.tree.drawing import frame_poses_in, plot_frames
 
 from conftest import call_service, wait_for
 
