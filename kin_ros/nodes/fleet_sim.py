@@ -1,9 +1,10 @@
 """A fleet of simulated robots in one process, stepped together (``bringup`` ``fleets:``).
 
-Each robot is a node of its own (``/r7/sim``...) with every parameter, descriptor and
-refusal of a single ``diff_drive_sim`` / ``ackermann_sim``, its ``cmd_vel`` (Twist or
-TwistStamped), ``initialpose``, ``~/reset``, ``odom``, ``joint_states``, ``ground_truth``
-(with noise), ``path`` and ``markers`` (when enabled). One loop steps them all:
+Each robot is a node of its own (``/r7/sim``..., ``kin_ros.nodes.fleet_robot``) with every
+parameter, descriptor and refusal of a single ``diff_drive_sim`` / ``ackermann_sim``, its
+``cmd_vel`` (Twist or TwistStamped), ``initialpose``, ``~/reset``, ``odom``,
+``joint_states``, ``ground_truth`` (with noise), ``path`` and ``markers`` (when enabled). One
+loop steps them all:
 
 - one clock: wall time, ``/clock`` (``use_sim_time``, one polled subscription) or the fleet's
   own (``publish_clock``: one ``/clock`` publisher);
@@ -24,46 +25,38 @@ what the same robot alone publishes for the same commands and stamps
 
 from __future__ import annotations
 
-from collections import deque
 import math
 import struct
 import threading
 import time
-from typing import Any, Sequence
+from typing import Sequence
 
-from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from kin_ros.models import VelocityCommand
 from kin_ros.models.fleet import Fleet
-from kin_ros.nodes.ackermann_sim import AckermannSim
-from kin_ros.nodes.diff_drive_sim import DiffDriveSim
 from kin_ros.nodes.fleet_cdr import (
     STAMP,
     Buffers,
-    cmd_vel_values,
     field_bytes,
     find,
     joint_layout,
     odom_layout,
     sentinel,
 )
+from kin_ros.nodes.fleet_robot import ROBOT_TYPES, FleetAckermann, FleetDiffDrive, FleetRobot
 from kin_ros.nodes.sim_base import (
     CMD_DEPTH,
     DECORATION_RATE_HZ,
-    VehicleSim,
     _SimClock,
 )
 from kin_ros.ros.conversions import (
@@ -76,7 +69,6 @@ from kin_ros.ros.rclpy_internals import (
     PolledGroup,
     SubscriptionPoller,
     declare_quietly,
-    detach_time_source,
     drain,
     raw_publisher,
 )
@@ -85,105 +77,9 @@ __all__ = ['FLEET_WIDE', 'FleetDiffDrive', 'FleetAckermann', 'FleetSim', 'ROBOT_
 
 #: Parameters every robot of a fleet shares (one clock, one step).
 FLEET_WIDE = ('publish_rate', 'publish_clock', 'speed_factor', 'realtime_priority')
-# Without rclpy's default QoS-event handlers: each is a waitable that an executor polls at
-# every wake-up, thousands of them in a fleet (the robots' entities never see an executor).
-_NO_EVENTS_SUB = {'event_callbacks': SubscriptionEventCallbacks(use_default_callbacks=False)}
-_NO_EVENTS_PUB = {'event_callbacks': PublisherEventCallbacks(use_default_callbacks=False)}
 #: A loop late by up to this (s) catches up (steps back to back, each ``dt`` measured); later
 #: than that it skips the missed steps.
 CATCH_UP_S = 0.5
-
-
-class _FleetRobot:
-    """A simulator node stepped by a ``FleetSim``: the single node's parameters and topics.
-
-    Mixed in before ``DiffDriveSim`` / ``AckermannSim``: their parameter handling, teleport,
-    reset and markers are reused; the timer, the per-robot ``/tf`` broadcaster and ``/clock``
-    are the fleet's.
-    """
-
-    def __init__(self, node_name: str | None = None, *, lock: threading.Lock,
-                 parameter_services: bool = True, **node_kwargs: Any) -> None:
-        if not parameter_services:
-            node_kwargs['parameter_overrides'] = [
-                *node_kwargs.get('parameter_overrides', ()),
-                Parameter('start_type_description_service', value=False)]
-        Node.__init__(self, node_name or self.DEFAULT_NAME,
-                      start_parameter_services=parameter_services, **node_kwargs)
-        detach_time_source(self)   # the fleet's clock steps every robot
-        values = self._declare_parameters()
-        self.sim = self.build_simulator(values)
-        c = self.config
-        self.joint_names = [c.prefix + name for name in self.sim.JOINT_NAMES]
-        self._lock = lock
-        self._command: VelocityCommand | None = None
-        self._last_command: VelocityCommand | None = None
-        self._path: deque = deque(maxlen=c.path_length)
-        self._path_last: tuple[float, float, float] | None = None
-        self.layout_dirty = True
-        qos = QoSProfile(depth=10)
-        cmd_type = TwistStamped if c.use_stamped_vel else Twist
-        polled = PolledGroup()
-        self._cmd_sub = self.create_subscription(cmd_type, 'cmd_vel', self._on_cmd_vel,
-                                                 QoSProfile(depth=CMD_DEPTH), raw=True,
-                                                 callback_group=polled, **_NO_EVENTS_SUB)
-        self._pose_sub = self.create_subscription(PoseWithCovarianceStamped, 'initialpose',
-                                                  self._on_initial_pose, qos,
-                                                  callback_group=polled, **_NO_EVENTS_SUB)
-        self.has_services = parameter_services
-        if parameter_services:   # else the fleet node's ~/reset
-            self.create_service(Trigger, '~/reset', self._on_reset)
-        self.odom_pub = self._publisher(Odometry, 'odom')
-        self.joint_pub = self._publisher(JointState, 'joint_states')
-        self.truth_pub = (self._publisher(Odometry, 'ground_truth')
-                          if self.sim.has_ground_truth else None)
-        self.path_pub = None     # created when publish_path / publish_markers are on
-        self.marker_pub = None
-        self._build_messages()
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_on_set_parameters_callback(self._refuse_clock_change)
-
-    def on_cmd_vel_raw(self, data: bytes, info: Any = None) -> None:
-        """Take a ``cmd_vel`` as CDR bytes: ``_on_cmd_vel`` without building the message."""
-        v, w = cmd_vel_values(data, self.config.use_stamped_vel)
-        if math.isfinite(v) and math.isfinite(w):
-            self._command = self._last_command = VelocityCommand(v, w)
-        else:   # the single simulator's warning
-            self._on_cmd_vel(deserialize_message(data, self._cmd_sub.msg_type))
-
-    def _publisher(self, msg_type, topic: str):
-        return self.create_publisher(msg_type, topic, QoSProfile(depth=10), **_NO_EVENTS_PUB)
-
-    def _refuse_clock_change(self, params: list[Parameter]) -> SetParametersResult:
-        for p in params:
-            if p.name == 'use_sim_time' and p.value != self.get_parameter(p.name).value:
-                return SetParametersResult(successful=False, reason=(
-                    "use_sim_time is the fleet's (one clock steps every robot): set it in "
-                    'the fleet config and restart'))
-        return SetParametersResult(successful=True)
-
-    def _build_messages(self) -> None:
-        VehicleSim._build_messages(self)
-        self.layout_dirty = True
-
-    def ensure_decoration_publishers(self) -> None:
-        """Create ``path`` / ``markers`` publishers once they are enabled."""
-        if self.config.publish_path and self.path_pub is None:
-            self.path_pub = self._publisher(Path, 'path')
-        if self.config.publish_markers and self.marker_pub is None:
-            self.marker_pub = self._publisher(MarkerArray, 'markers')
-
-
-class FleetDiffDrive(_FleetRobot, DiffDriveSim):
-    """A differential-drive (or skid-steer) robot of a fleet."""
-
-
-class FleetAckermann(_FleetRobot, AckermannSim):
-    """An Ackermann robot of a fleet."""
-
-
-#: Bringup type name -> the fleet robot class.
-ROBOT_TYPES = {'diff_drive_sim': FleetDiffDrive, 'ackermann_sim': FleetAckermann}
 
 
 class FleetSim:
@@ -193,7 +89,7 @@ class FleetSim:
     ``/clock``); ``use_sim_time``: step on ``/clock`` (one polled subscription).
     """
 
-    def __init__(self, robots: Sequence[_FleetRobot], node: Node, lock: threading.Lock,
+    def __init__(self, robots: Sequence[FleetRobot], node: Node, lock: threading.Lock,
                  use_sim_time: bool = False) -> None:
         if not robots:
             raise ValueError('a fleet needs at least one robot')
@@ -251,7 +147,7 @@ class FleetSim:
         descriptors are the robot's; a set is handed to the robot's node (its refusals apply).
         ``~/reset`` on the fleet's node resets every robot to its initial pose.
         """
-        self._exposed: dict[str, tuple[_FleetRobot, str]] = {}
+        self._exposed: dict[str, tuple[FleetRobot, str]] = {}
         node = self.node
         for r in self.robots:
             key = r.get_namespace().strip('/').replace('/', '.')
@@ -264,7 +160,7 @@ class FleetSim:
         node.create_service(Trigger, '~/reset', self._on_reset_all)
 
     def _on_set_exposed(self, params: list[Parameter]) -> SetParametersResult:
-        by_robot: dict[int, tuple[_FleetRobot, list[Parameter]]] = {}
+        by_robot: dict[int, tuple[FleetRobot, list[Parameter]]] = {}
         for p in params:
             target = self._exposed.get(p.name)
             if target is not None:
