@@ -197,6 +197,34 @@ def test_drain_ends_quietly_on_a_subscription_destroyed_at_shutdown():
     assert drain(sub, lambda *a: None, 10, context=ctx) == 0
 
 
+class _FailingHandle:
+    """A subscription handle whose take fails as rcl's does (``RCLError``)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def take_message(self, msg_type, raw):
+        raise RCLError('failed to take')
+
+
+class _FailingTake:
+    """A subscription with that handle, for drain's own rule on failures."""
+
+    msg_type, raw, handle = Int32, False, _FailingHandle()
+
+
+def test_a_failing_take_raises_while_the_context_is_up_and_ends_the_drain_after(context):
+    with pytest.raises(RCLError, match='failed to take'):
+        drain(_FailingTake(), lambda *a: None, 10, context=context)
+    down = rclpy.Context()
+    rclpy.init(context=down)
+    rclpy.shutdown(context=down)
+    assert drain(_FailingTake(), lambda *a: None, 10, context=down) == 0
+
+
 def test_the_poller_names_the_subscriptions_with_messages_queued(context, node):
     quiet = node.create_subscription(Int32, 'internals_quiet', lambda m: None, RELIABLE,
                                      callback_group=PolledGroup())
