@@ -37,8 +37,8 @@ from kin_ros.interfaces.discovery import TopicDiscovery
 from kin_ros.interfaces.errors import InterfaceError
 from kin_ros.interfaces.qos import adapt_to_offers
 from kin_ros.interfaces.types import message_class
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, run
 from kin_ros.ros.rclpy_internals import drain
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, run
 
 __all__ = ['RECORD_FAILURES', 'RecordConfig', 'McapRecorder', 'parse_command_line', 'main',
            'start_recording']
@@ -197,7 +197,7 @@ class McapRecorder(Node):
         for sub in list(self._recorded.values()):
             if taken >= limit:
                 break
-            taken += drain(sub, sub.callback, limit - taken)
+            taken += drain(sub, sub.callback, limit - taken, context=self.context)
         return taken
 
     def _callback(self, topic: str):

@@ -59,7 +59,7 @@ from kin_ros.bag.replay import (
 )
 from kin_ros.interfaces.errors import InterfaceError
 from kin_ros.interfaces.types import message_class
-from kin_ros.ros.runtime import ArgumentParser, Ending, Spin, UsageError, run
+from kin_ros.nodes.runtime import ArgumentParser, Ending, Spin, UsageError, run
 
 __all__ = ['REPLAY_FAILURES', 'McapReplay', 'ReplayConfig', 'ReplayError', 'main',
            'match_topic', 'parse_command_line', 'resolve_topics', 'start_replay']
