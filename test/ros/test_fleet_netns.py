@@ -8,6 +8,7 @@ from its first one on: the publication sequence numbers are consecutive and end 
 count each shard says it published. Skips (saying why) where namespaces cannot be made.
 """
 
+import bisect
 import json
 import os
 from pathlib import Path
@@ -137,9 +138,29 @@ def test_shards_and_recorder_in_three_network_namespaces(netns, spawn, tmp_path)
     # Shard 2's robots (d2, c0) stepped on shard 1's /clock, across the namespaces.
     counts1, counts2 = (json.loads((tmp_path / f'counts{k}.json').read_text()) for k in (1, 2))
     assert counts2['/clock'] == 0 and counts1['/clock'] > 50
-    clock = {_stamp(m.clock) for m in recorded_messages(bag, '/clock')}
+    clock = sorted({_stamp(m.clock) for m in recorded_messages(bag, '/clock')})
     stamps = [_stamp(m.header.stamp) for m in recorded_messages(bag, '/c0/odom')]
-    assert len(stamps) > 50 and set(stamps[1:]) <= clock
+    assert_stepped_on(stamps, clock)
+
+
+def assert_stepped_on(stamps: list[int], clock: list[int]) -> None:
+    """Every odometry stamp (ns) inside the recorded /clock's span is one of its ticks.
+
+    The recorder may start /clock after a robot's odometry, and on a loaded host lose ticks of
+    the reliable keep-last-10 /clock (a robot takes each tick it receives, best effort): a stamp
+    may then fall in a hole of the recording, never between two consecutive recorded ticks.
+    """
+    assert len(clock) > 50, f'{len(clock)} /clock messages recorded'
+    period = sorted(b - a for a, b in zip(clock, clock[1:]))[len(clock) // 2]
+    ticks = set(clock)
+    inside = [s for s in stamps if clock[0] <= s <= clock[-1]]
+    assert len(inside) > 50, (len(stamps), len(inside), stamps[:3], clock[:3], clock[-3:])
+    for s in inside:
+        if s in ticks:
+            continue
+        i = bisect.bisect(clock, s)
+        assert clock[i] - clock[i - 1] > period, (
+            f'odometry stamp {s} between the consecutive ticks {clock[i - 1]} and {clock[i]}')
 
 
 def _stamp(t) -> int:
