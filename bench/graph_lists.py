@@ -39,21 +39,78 @@ def kin_ros(*args: str) -> tuple[float, subprocess.CompletedProcess]:
     return time.monotonic() - t0, out
 
 
-def complete(verb: str, ns: str, out: subprocess.CompletedProcess) -> bool:
-    words = set(out.stdout.split())
-    if out.returncode != 0:
-        return False
+def expected(verb: str, ns: str) -> set[str]:
+    """Return the words a complete answer of ``verb list`` holds."""
     if verb == 'topic':
-        return {f'/{ns}/odom', f'/{ns}/cmd_vel', '/tf', '/tf_static'} <= words
+        return {f'/{ns}/odom', f'/{ns}/cmd_vel', '/tf', '/tf_static'}
     if verb == 'node':
-        return {f'/{ns}/sim', f'/static_{ns}'} <= words
-    return f'/{ns}/sim:' in words and f'/static_{ns}:' in words and 'cmd_vel_timeout' in words
+        return {f'/{ns}/sim', f'/static_{ns}'}
+    return {f'/{ns}/sim:', f'/static_{ns}:', 'cmd_vel_timeout'}
+
+
+def missing(verb: str, ns: str, out: subprocess.CompletedProcess) -> set[str]:
+    """Return what a ``verb list`` answer lacks (everything when it failed)."""
+    want = expected(verb, ns)
+    return want if out.returncode != 0 else want - set(out.stdout.split())
+
+
+def graph_missing(verb: str, ns: str, graph: dict) -> set[str]:
+    """Return what the daemon's raw graph lacks for ``verb list`` (``param``: its nodes)."""
+    nodes = {e['namespace'].rstrip('/') + '/' + e['name'] for e in graph['nodes']}
+    if verb == 'topic':
+        return expected(verb, ns) - {t for t, _ in graph['topics']}
+    return expected('node', ns) - nodes
+
+
+def trace(verb: str, ns: str, appeared: float) -> str:
+    """Ask the daemon for its raw graph every 20 ms until it holds what ``verb list`` needs."""
+    from kin_ros.commands.daemon import DaemonClient
+    client = DaemonClient()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        graph = client.call('snapshot', False)
+        if graph is not None and not graph_missing(verb, ns, graph):
+            return f"the daemon's graph complete {time.monotonic() - appeared:.3f} s after"
+        time.sleep(0.02)
+    return "the daemon's graph still incomplete 10 s after"
+
+
+class Watcher:
+    """Polls the daemon's raw graph every 20 ms; notes when each expected name first shows."""
+
+    def __init__(self, ns: str):
+        from kin_ros.commands.daemon import DaemonClient
+        self.client = DaemonClient()
+        self.ns = ns
+        self.first: dict[str, float] = {}
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        want = expected('topic', self.ns) | expected('node', self.ns)
+        while not self.stop.is_set() and want - set(self.first):
+            graph = self.client.call('snapshot', False)
+            if graph is not None:
+                now = time.monotonic()
+                have = want - graph_missing('topic', self.ns, graph) - \
+                    graph_missing('node', self.ns, graph)
+                for name in have - set(self.first):
+                    self.first[name] = now
+            time.sleep(0.02)
+
+    def report(self, appeared: float) -> str:
+        self.stop.set()
+        self.thread.join()
+        return ', '.join(f'{n} {t - appeared:+.3f}' for n, t in
+                         sorted(self.first.items(), key=lambda kv: kv[1]))
 
 
 class Probe:
     """A node of this script that says when the simulator's odometry and /tf_static arrive."""
 
     def __init__(self):
+        self.appeared = 0.0
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -71,12 +128,18 @@ class Probe:
         from nav_msgs.msg import Odometry
         from tf2_msgs.msg import TFMessage
         self.seen = set()
+        self.appeared = 0.0
+
+        def see(what: str) -> None:
+            self.seen.add(what)
+            if len(self.seen) == 2 and not self.appeared:
+                self.appeared = time.monotonic()
 
         def tf(msg) -> None:
             if any(t.child_frame_id == f'{ns}/odom' for t in msg.transforms):
-                self.seen.add('tf_static')
+                see('tf_static')
         return [self.node.create_subscription(Odometry, f'/{ns}/odom',
-                                              lambda m: self.seen.add('odom'), 10),
+                                              lambda m: see('odom'), 10),
                 self.node.create_subscription(TFMessage, '/tf_static', tf, self.latched)]
 
     def close(self) -> None:
@@ -85,13 +148,15 @@ class Probe:
         self.rclpy.try_shutdown()
 
 
-def run(calls: int, rounds: int, probe: Probe) -> dict[str, tuple[int, list[float]]]:
+def run(calls: int, rounds: int, probe: Probe,
+        diagnose: bool) -> dict[str, tuple[int, list[float]]]:
     per_round = max(1, calls // rounds)
     results = {'topic': (0, []), 'node': (0, []), 'param': (0, [])}
     stamp = os.getpid()
     for r in range(rounds):
         ns = f'gl{stamp}_{r}'
         subs = probe.watch(ns)
+        watcher = Watcher(ns) if diagnose else None
         procs = [subprocess.Popen([str(BIN / 'diff_drive_sim'), '--ros-args', '-r',
                                    f'__ns:=/{ns}', '-r', '__node:=sim'],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -107,17 +172,25 @@ def run(calls: int, rounds: int, probe: Probe) -> dict[str, tuple[int, list[floa
             if probe.seen != {'odom', 'tf_static'}:
                 print(f'round {r}: only {sorted(probe.seen)} arrived within 60 s',
                       file=sys.stderr)
+            if watcher is not None:   # the probe's own graph when the messages came
+                names = set(probe.node.get_fully_qualified_node_names())
+                print(f'round {r}: the probe knows {sorted(names & expected("node", ns))}',
+                      file=sys.stderr)
             for _ in range(per_round):
                 for verb in results:
+                    asked = time.monotonic() - probe.appeared
                     took, out = kin_ros(verb, 'list')
                     ok, times = results[verb]
-                    good = complete(verb, ns, out)
-                    if not good:
-                        _, direct = kin_ros(verb, 'list', '--no-daemon')
-                        print(f'incomplete {verb} list in round {r}:\n{out.stdout}{out.stderr}'
-                              f'(without the daemon, just after: {complete(verb, ns, direct)})',
-                              file=sys.stderr)
-                    results[verb] = (ok + good, times + [took])
+                    lacks = missing(verb, ns, out)
+                    if lacks:
+                        print(f'round {r}: {verb} list asked {asked:.3f} s after they appeared '
+                              f'(answered in {took:.3f} s) lacks {sorted(lacks)}; '
+                              + (trace(verb, ns, probe.appeared) if diagnose else
+                                 f'{out.stdout}{out.stderr}'), file=sys.stderr)
+                    results[verb] = (ok + (not lacks), times + [took])
+            if watcher is not None:
+                print(f'round {r}: the daemon first showed (s after they appeared) '
+                      f'{watcher.report(probe.appeared)}', file=sys.stderr)
         finally:
             stop_process_groups(procs)
             for s in subs:
@@ -131,6 +204,9 @@ def main() -> int:
     parser.add_argument('--rounds', type=int, default=20,
                         help='new simulator + static publisher this many times per run')
     parser.add_argument('--no-burn', action='store_true', help='only the quiet run')
+    parser.add_argument('--diagnose', action='store_true',
+                        help='after an incomplete answer, ask the daemon for its graph every '
+                             '20 ms and print how long after "appeared" it held everything')
     args = parser.parse_args()
     local_ros_environment(domain_range=BENCH_DOMAIN_IDS)
     subprocess.run([str(BIN / 'kin_ros'), 'daemon', 'start'], check=True,
@@ -146,7 +222,7 @@ def main() -> int:
                                            '--watch-pid', str(os.getpid())],
                                           start_new_session=True)
             try:
-                results = run(args.calls, args.rounds, probe)
+                results = run(args.calls, args.rounds, probe, args.diagnose)
             finally:
                 if burner is not None:
                     os.killpg(burner.pid, signal.SIGKILL)
