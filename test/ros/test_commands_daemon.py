@@ -129,6 +129,46 @@ def test_warm_answers_are_complete_and_fast(domains):
     assert all(m < WARM_MEDIAN_S for m in medians.values()), times
 
 
+def run_here(*args: str) -> subprocess.CompletedProcess:
+    """Run ``kin_ros`` in this session's domain (its daemon serves the whole session)."""
+    return subprocess.run([executable('kin_ros'), *args], capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_lists_right_after_nodes_appear_are_complete(spawn, probe):
+    """Lists asked as soon as a new simulator's and static publisher's messages arrive are whole.
+
+    Issue 27's benchmark in a few rounds: the moment this test's node has the simulator's
+    odometry and the static transform, the daemon's topic, node and param lists hold both.
+    """
+    from nav_msgs.msg import Odometry
+    assert run_here('daemon', 'start').returncode == 0
+    assert wait_for(lambda: run_here('node', 'list', '-a').returncode == 0, 30.0)
+    statics = probe.collect_transforms('/tf_static', latched=True)
+    for r in range(3):
+        ns = f'appear_{r}'
+        odoms = probe.collect(Odometry, f'/{ns}/odom', depth=10)
+        procs = [spawn([executable('diff_drive_sim'), '--ros-args', '-r', f'__ns:=/{ns}',
+                        '-r', '__node:=sim'], name=f'sim_{r}'),
+                 spawn([executable('static_transform_publisher'), '--frame-id', f'{ns}/map',
+                        '--child-frame-id', f'{ns}/odom', '--ros-args', '-r',
+                        f'__node:=static_{ns}'], name=f'static_{r}')]
+        child = f'{ns}/odom'
+        assert wait_for(lambda o=odoms, c=child: bool(o) and any(t.child_frame_id == c
+                                                                 for t in statics), 60.0)
+        outs = {verb: run_here(verb, 'list') for verb in ('topic', 'node', 'param')}
+        for out in outs.values():
+            assert out.returncode == 0 and out.stderr == '', out.stderr
+        topics, nodes, params = (set(outs[v].stdout.split()) for v in ('topic', 'node', 'param'))
+        assert {f'/{ns}/odom', f'/{ns}/cmd_vel', '/tf', '/tf_static'} <= topics, \
+            f'round {r}: {sorted(topics)}'
+        assert {f'/{ns}/sim', f'/static_{ns}'} <= nodes, f'round {r}: {sorted(nodes)}'
+        assert {f'/{ns}/sim:', f'/static_{ns}:', 'cmd_vel_timeout'} <= params, \
+            f'round {r}: {outs["param"].stdout}'
+        for proc in procs:
+            spawn.stop(proc)
+
+
 def test_two_domains_have_a_daemon_each(domains):
     a, b = domains(), domains()
     for d in (a, b):
