@@ -6,9 +6,12 @@ namespace of their own); once this script's own node receives their ``odom`` and
 round has its share of the calls, then both are stopped. Every answer is checked for
 completeness (the two nodes, their topics, the simulator's parameters). Run quiet and beside a
 CPU burner (test/tools/cpu_burn.py, one spinning process per core), with the graph daemon
-warm; prints a Markdown section (calls complete, median and 95th percentile time per verb).
+warm; prints a Markdown section (calls complete, median and 95th percentile time per verb,
+the load average). ``--diagnose`` also polls the daemon's graph every 20 ms and prints, per
+round, when each expected name first showed there relative to "they appear", and for an
+incomplete answer what it lacked and when the daemon's graph held it.
 
-    bench/graph_lists.py [--calls 100] [--rounds 20] [--no-burn]
+    bench/graph_lists.py [--calls 100] [--rounds 20] [--no-burn] [--diagnose]
 """
 
 from __future__ import annotations
@@ -213,6 +216,7 @@ def main() -> int:
                    capture_output=True)
     probe = Probe()
     rows = []
+    loads: dict[str, tuple[float, float]] = {}
     try:
         for load in ('quiet',) + (() if args.no_burn else ('CPU burner',)):
             burner = None
@@ -222,7 +226,9 @@ def main() -> int:
                                            '--watch-pid', str(os.getpid())],
                                           start_new_session=True)
             try:
+                load_before = os.getloadavg()[0]
                 results = run(args.calls, args.rounds, probe, args.diagnose)
+                loads[load] = (load_before, os.getloadavg()[0])
             finally:
                 if burner is not None:
                     os.killpg(burner.pid, signal.SIGKILL)
@@ -240,6 +246,8 @@ def main() -> int:
           'the lists are called as soon as their messages arrive; the graph daemon is warm.\n')
     print('| load | command | complete | median | 95th pct |\n|---|---|---|---|---|')
     print('\n'.join(rows))
+    print('\nLoad average (1 min) before and after each part: ' + ', '.join(
+        f'{load} {a:.2f} -> {b:.2f}' for load, (a, b) in loads.items()) + '.')
     return 0
 
 
