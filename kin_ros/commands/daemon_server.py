@@ -3,7 +3,8 @@
 A hidden rclpy node that keeps discovering, spun by a thread of its own, and a threaded
 XML-RPC server on ``127.0.0.1:daemon_port()`` with the methods ``identity``, ``snapshot``,
 ``list_parameters`` and ``shutdown``. Binding the port is the lock: a second daemon of the same
-key finds it taken and exits at once.
+key finds it taken and exits at once. Under Fast DDS its participant announces itself every
+``ANNOUNCE_S`` (``announce_profile``), so that a participant that starts learns of it at once.
 """
 
 from __future__ import annotations
