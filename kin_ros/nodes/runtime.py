@@ -30,7 +30,11 @@ stopping the executor, ``on_exit``, destroying the nodes and the shutdown always
 ``init_ros`` makes interrupts raise again. When the process ends with ``run`` (``exiting``),
 SIGINT and SIGTERM are ignored from the destroying of the nodes on: Python gives every signal
 with a Python handler its default action back while it finalizes, and a second Ctrl-C then
-killed the process (status -2).
+killed the process (status -2). That teardown is bounded: if destroying the nodes, the
+shutdown and the interpreter's exit have not ended the process within ``TEARDOWN_LIMIT_S``
+(a thread stuck below Python, where no signal reaches it), the stacks of its threads go to
+stderr (``faulthandler``: ``Timeout (0:00:08)!``) and it exits with status 1, before
+``ros2 launch``'s SIGKILL (15 s after its SIGINT) would end it without a word.
 
 Exit status: 0 on success and after Ctrl-C or SIGTERM; 2 with one line ``NAME: reason`` (no
 traceback) for a bad argument or parameter while starting (``UsageError``, ``ValueError``,
@@ -43,6 +47,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
+import faulthandler
 import os
 import signal
 import sys
@@ -78,6 +83,9 @@ __all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending', 
 #: Seconds between two wake-ups of a spin loop: Python runs signal handlers only between
 #: bytecodes, and a node without timers would otherwise sleep in the wait set through Ctrl-C.
 WAKE_S = 0.1
+#: Longest teardown (s) of a program that ends with ``run``: destroying the nodes, the
+#: shutdown, the interpreter's exit (see the module text).
+TEARDOWN_LIMIT_S = 8.0
 
 
 @dataclass(frozen=True)
@@ -343,11 +351,20 @@ def run(name: str, args: Sequence[str] | None,
         if args is None if exiting is None else exiting:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            _bound_teardown()
         if spin is not None:
             for node in spin.nodes:
                 node.destroy_node()
         rclpy.try_shutdown()
     return EXIT_OK if status is None else status
+
+
+def _bound_teardown() -> None:
+    """Dump every thread's stack and exit 1 if the process still runs ``TEARDOWN_LIMIT_S`` on."""
+    try:
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True, file=sys.__stderr__)
+    except (AttributeError, OSError, ValueError):   # no usable stderr: end unbounded
+        pass
 
 
 def _spin_and_finish(spin: Spin) -> int | None:

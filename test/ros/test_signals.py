@@ -10,6 +10,7 @@ terminal's Ctrl-C does. The recorders' files are complete afterwards.
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -84,3 +85,35 @@ def test_a_command_started_with_sigint_ignored_still_ends_on_ctrl_c_and_sigterm(
     assert proc.wait(timeout=30) == 2, spawn.output(proc)
     assert 'Traceback' not in spawn.output(proc)
     assert wait_for(lambda: probe.node.count_subscribers('/signals_echo') == 0, timeout=30)
+
+
+STUCK_TEARDOWN = r"""
+import sys, time
+from rclpy.node import Node
+from kin_ros.nodes import runtime
+runtime.TEARDOWN_LIMIT_S = 1.0
+
+
+class Stuck(Node):
+    def destroy_node(self):
+        print('destroying', flush=True)
+        time.sleep(60)   # a teardown that never returns, as a thread stuck below Python
+
+
+sys.exit(runtime.run('stuck', None, lambda _options: Stuck('stuck_teardown')))
+"""
+
+
+def test_a_teardown_that_never_ends_is_cut_with_every_threads_stack(spawn, probe):
+    proc = spawn([sys.executable, '-c', STUCK_TEARDOWN], name='stuck')
+    assert wait_for(lambda: 'stuck_teardown' in probe.node.get_node_names()
+                    or proc.poll() is not None, timeout=60), spawn.output(proc)
+    started = time.monotonic()
+    os.kill(proc.pid, signal.SIGINT)
+    assert wait_for(lambda: 'destroying' in spawn.output(proc), timeout=30), spawn.output(proc)
+    os.kill(proc.pid, signal.SIGTERM)   # ignored from the teardown on, as a second Ctrl-C
+    status = proc.wait(timeout=30)
+    out = spawn.output(proc)
+    assert status == 1, out
+    assert 'Timeout (0:00:01)!' in out and 'in destroy_node' in out, out
+    assert time.monotonic() - started < 20, out
