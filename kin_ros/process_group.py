@@ -6,18 +6,21 @@ import subprocess
 
 
 def stop_process_group(proc: subprocess.Popen, sig: int = signal.SIGINT,
-                       timeout: float = 10.0) -> int:
+                       timeout: float = 10.0, *, signalled: bool = False) -> int:
     """Send ``sig`` to ``proc``'s process group, wait up to ``timeout`` s, then SIGKILL it.
 
     The child must have been started with ``start_new_session=True`` (its pid is its group
     id). The final SIGKILL also ends whatever the child left behind in its group. Returns the
-    child's exit code (negative: the signal that ended it).
+    child's exit code (negative: the signal that ended it). ``signalled``: the group has had
+    ``sig`` already; only wait (a second signal can reach a child that is finalizing, when
+    Python has given the signal its default action back, and kill it).
     """
     if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            pass
+        if not signalled:
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                pass
         try:
             proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -42,7 +45,7 @@ def stop_process_groups(procs: list[subprocess.Popen], sig: int = signal.SIGINT,
                 os.killpg(proc.pid, sig)
             except ProcessLookupError:
                 pass
-    return [stop_process_group(proc, sig, timeout) for proc in procs]
+    return [stop_process_group(proc, sig, timeout, signalled=True) for proc in procs]
 
 
 def lower_session_priority(nice: int) -> None:

@@ -57,16 +57,25 @@ def test_stop_process_group_ends_the_child_and_what_it_started():
 
 
 def test_stop_process_groups_signals_all_first_and_process_alive_sees_them_end():
-    # Each child exits 3 on SIGINT after 0.5 s: signalled together they end in about 0.5 s.
+    # Child k notes when its first SIGINT came (CLOCK_MONOTONIC, shared by all processes) and
+    # exits 0.6 (k + 1) s later with 2 + the SIGINTs it got. Signalled together and once each,
+    # all three note about the same time and exit 3; a second signal while the later ones are
+    # still waiting would read 4, or kill one that is already finalizing (-2).
     code = ('import signal, sys, time\n'
-            'signal.signal(signal.SIGINT, lambda *a: (time.sleep(0.5), sys.exit(3)))\n'
-            'print("ready", flush=True)\ntime.sleep(60)')
-    children = [subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE,
-                                 text=True, start_new_session=True) for _ in range(3)]
+            'got = []\n'
+            'signal.signal(signal.SIGINT, lambda *a: got.append(time.monotonic()))\n'
+            'print("ready", flush=True)\n'
+            'while not got:\n    time.sleep(0.01)\n'
+            'print(got[0], flush=True)\n'
+            'time.sleep(0.6 * (int(sys.argv[1]) + 1))\nsys.exit(2 + len(got))')
+    children = [subprocess.Popen([sys.executable, '-c', code, str(k)], stdout=subprocess.PIPE,
+                                 text=True, start_new_session=True) for k in range(3)]
     try:
         assert [c.stdout.readline().strip() for c in children] == ['ready'] * 3
         assert all(process_alive(c.pid) for c in children)
         assert stop_process_groups(children, timeout=10.0) == [3, 3, 3]
+        noted = [float(c.stdout.readline()) for c in children]
+        assert max(noted) - min(noted) < 0.5, noted   # one round of signals, not one by one
         assert not any(process_alive(c.pid) for c in children)
         assert process_alive(os.getpid())
     finally:
