@@ -26,8 +26,8 @@ def rate_hz(count: int, span_ns: int) -> float:
 def format_bytes(n: float) -> str:
     """``n`` bytes in binary units as ros2 prints sizes: ``512 B``, ``1.5 KiB``, ``3.2 GiB``."""
     n = float(n)
-    for unit in _BYTE_UNITS:
-        if abs(n) < 1024 or unit == _BYTE_UNITS[-1]:
+    for unit in _BYTE_UNITS[:-1]:
+        if abs(n) < 1024:
             return f'{n:.0f} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
         n /= 1024
-    raise AssertionError('unreachable')
+    return f'{n:.1f} {_BYTE_UNITS[-1]}'
