@@ -212,15 +212,20 @@ def test_hz_bw_list_and_info(spawn, probe):
     assert abs(rate - publisher_rate) < 0.05 * publisher_rate, (rate, publisher_rate)
     assert spawn.stop(hz, signal.SIGINT) == 2
 
+    # bw, like ros2cli's, divides the window's bytes by the time since its oldest message: the
+    # first reports can hold a burst of messages that arrived together while the tool started
+    # (one CI run: 11 messages in 0.11 s, 70.95 KB/s), so the rate is asserted on the first
+    # report over a full window of 100 messages (about 2 s of the topic).
     size = len(serialize_message(odoms[-1]))
-    assert wait_for(lambda: 'Message size mean' in spawn.output(bw), 30.0), spawn.output(bw)
+    bw_line = re.compile(r'(\d+\.\d\d) KB/s from (\d+) messages\n\tMessage size mean: (\S+) KB '
+                         r'min: (\S+) KB max: (\S+) KB')
+    assert wait_for(lambda: any(m.group(2) == '100' for m in bw_line.finditer(spawn.output(bw))),
+                    30.0), spawn.output(bw)
     text = spawn.output(bw)
     assert text.startswith('Subscribed to [/cmd_hz/odom]\n')
-    match = re.search(r'(\d+\.\d\d) KB/s from (\d+) messages\n\tMessage size mean: (\S+) KB '
-                      r'min: (\S+) KB max: (\S+) KB', text)
-    assert match, text
+    match = next(m for m in bw_line.finditer(text) if m.group(2) == '100')
     assert match.group(3) == match.group(4) == match.group(5) == f'{size / 1000:.2f}'
-    assert 0.5 * size * 50 < float(match.group(1)) * 1000 < 1.5 * size * 50
+    assert 0.85 * size * 50 < float(match.group(1)) * 1000 < 1.15 * size * 50, text
 
     listed, info, verbose = cli_all(['topic', 'list', '-t'], ['topic', 'info', '/cmd_hz/odom'],
                                     ['topic', 'info', '/cmd_hz/odom', '-v'])
