@@ -53,7 +53,6 @@ import json
 import math
 from pathlib import Path
 import threading
-import time
 from typing import Any, Callable, Sequence
 
 from rclpy.exceptions import ParameterException
@@ -80,8 +79,6 @@ from kin_ros.nodes.runtime import (
     ArgumentParser,
     Spin,
     UsageError,
-    interrupt_pending,
-    interrupts_deferred,
     run,
 )
 
@@ -293,46 +290,18 @@ def _start(options: tuple[BringupConfig, int | None, str | None]) -> Spin:
     return Spin(nodes, threads=threads)
 
 
-class _StopOrInterrupt:
-    """``stop``, also set by a Ctrl-C or SIGTERM noted while the fleets step.
-
-    The first fleet steps in the main thread, where Python raises ``KeyboardInterrupt``: with
-    interrupts deferred a step is never cut between a robot's publish and its count (the
-    ``--counts`` a recording is checked against), and the loop ends after the step.
-    """
-
-    POLL_S = 0.05
-
-    def __init__(self, stop: threading.Event) -> None:
-        self._stop = stop
-
-    def is_set(self) -> bool:
-        return self._stop.is_set() or interrupt_pending()
-
-    def set(self) -> None:
-        self._stop.set()
-
-    def wait(self, timeout: float) -> bool:
-        """Wait up to ``timeout`` s for the stop or an interrupt; whether either came."""
-        end = time.monotonic() + timeout
-        while not self.is_set():
-            left = end - time.monotonic()
-            if left <= 0.0:
-                return False
-            self._stop.wait(min(left, self.POLL_S))
-        return True
-
-
 def _run_fleets(fleets: list, stop: threading.Event) -> None:
-    """Run every fleet's loop (the first in this thread) until ``stop`` or Ctrl-C."""
-    until = _StopOrInterrupt(stop)
-    others = [threading.Thread(target=f.run, args=(until,), name=f'fleet{i}', daemon=True)
+    """Run every fleet's loop (the first in this thread) until ``stop`` (also Ctrl-C's).
+
+    ``run`` defers Ctrl-C in this foreground: a step is never cut between a robot's publish
+    and its count (the ``--counts`` a recording is checked against).
+    """
+    others = [threading.Thread(target=f.run, args=(stop,), name=f'fleet{i}', daemon=True)
               for i, f in enumerate(fleets[1:], 1)]
     for t in others:
         t.start()
     try:
-        with interrupts_deferred():
-            fleets[0].run(until)
+        fleets[0].run(stop)
     finally:
         stop.set()
         for t in others:

@@ -13,8 +13,9 @@ the command line without the program name; None reads ``sys.argv``) and returns
    handler shuts the context down under a running multithreaded executor, which then fails
    while it builds its next wait set, and main-thread publishers fail with "context is
    invalid"). While ``start`` builds the nodes, while the executor spins in the main thread,
-   and while ``Spin.on_exit`` runs, the signal is only noted: starting completes, spinning
-   ends after the step that is running, and ``on_exit`` always runs. A callback is never cut
+   while ``Spin.foreground`` works and while ``Spin.on_exit`` runs, the signal is only noted:
+   starting completes, spinning ends after the step that is running, the foreground at its
+   next look at its ``stop``, and ``on_exit`` always runs. A callback is never cut
    in the middle (an exception raised inside a writer's half-done chunk would leave the
    recording with a chunk that its own index contradicts);
 4. builds the nodes with ``start(options)``: a ``Node``, a list of them, or a ``Spin`` that
@@ -53,6 +54,7 @@ import signal
 import sys
 import tempfile
 import threading
+import time
 from typing import Any, Callable, Iterator, Sequence
 
 import rclpy
@@ -76,9 +78,9 @@ from kin_ros.arguments import (
 )
 from kin_ros.ros.rclpy_internals import RCLError, UnknownROSArgsError, stop_executor_threads
 
-__all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending', 'Spin',
-           'UsageError', 'init_ros', 'interrupt_pending', 'interrupts_deferred', 'run', 'run_node',
-           'spin_nodes', 'split_ros_args']
+__all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending',
+           'InterruptibleStop', 'Spin', 'UsageError', 'init_ros', 'interrupt_pending',
+           'interrupts_deferred', 'run', 'run_node', 'spin_nodes', 'split_ros_args']
 
 #: Seconds between two wake-ups of a spin loop: Python runs signal handlers only between
 #: bytecodes, and a node without timers would otherwise sleep in the wait set through Ctrl-C.
@@ -110,8 +112,9 @@ class Spin:
     #: Called in the spinning thread after every executor step (at least every ``wake`` s).
     after_step: Callable[[], object] | None = None
     #: Work for the main thread while another thread spins: ``foreground(stop)`` returns the
-    #: exit status (None: 0) and its end ends the program; ``stop`` is set when spinning ends
-    #: (the context shut down); Ctrl-C raises ``KeyboardInterrupt`` in it.
+    #: exit status (None: 0) and its end ends the program. Ctrl-C and SIGTERM never raise in
+    #: it: they set ``stop`` (an ``InterruptibleStop``), as does the end of spinning (the
+    #: context shut down), and the work ends at its next look at ``stop``.
     foreground: Callable[[threading.Event], int | None] | None = None
     #: Called once after spinning, before the nodes are destroyed (also after Ctrl-C); returns
     #: the exit status (None: keep the status so far).
@@ -156,6 +159,31 @@ def interrupts_deferred() -> Iterator[None]:
 def interrupt_pending() -> bool:
     """Return True once Ctrl-C or SIGTERM arrived while interrupts were deferred."""
     return _Interrupts.pending
+
+
+class InterruptibleStop(threading.Event):
+    """A stop event that also reads as set once Ctrl-C or SIGTERM is pending.
+
+    The signal handler cannot set an event itself (it runs in the main thread, which may hold
+    the event's lock), so ``is_set`` asks ``interrupt_pending()`` and ``wait`` looks again every
+    ``POLL_S`` (s): an interrupt is seen within that, while a wait without one still lasts its
+    whole timeout.
+    """
+
+    POLL_S = 0.05
+
+    def is_set(self) -> bool:
+        return super().is_set() or interrupt_pending()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait up to ``timeout`` s (None: for ever) for the stop; whether it came."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while not self.is_set():
+            left = self.POLL_S if end is None else end - time.monotonic()
+            if left <= 0.0:
+                return False
+            super().wait(min(left, self.POLL_S))
+        return True
 
 
 def _take_interrupt() -> bool:
@@ -261,8 +289,11 @@ def _spin_beside(spin: Spin) -> int | None:
     executor = _new_executor(spin.threads)
     for node in spin.nodes:
         executor.add_node(node)
-    stop = threading.Event()
+    stop = InterruptibleStop()
     errors: list[BaseException] = []
+    # Executor.wake() only rebuilds the wait set; a node's guard condition ends the spinner's
+    # wait of up to ``spin.wake`` s at once when the foreground is done.
+    waker = spin.nodes[0].create_guard_condition(lambda: None) if spin.nodes else None
 
     def loop() -> None:
         try:
@@ -276,14 +307,26 @@ def _spin_beside(spin: Spin) -> int | None:
 
     spinner = threading.Thread(target=loop, name='ros_spin', daemon=True)
     spinner.start()
-    try:
-        status = spin.foreground(stop)  # type: ignore[misc]
-    finally:
-        stop.set()
-        spinner.join(timeout=5.0)
-        _stop(executor)
+    # Ctrl-C never cuts the foreground's work (a publish and its count, a recording's chunk):
+    # it sets ``stop``, and the spinner takes it (KeyboardInterrupt, raised below).
+    # A second Ctrl-C while the spinner ends is only noted, so the executor is always stopped
+    # (a thread left waiting in rcl aborts the interpreter's exit).
+    main = threading.current_thread() is threading.main_thread()
+    with interrupts_deferred() if main else nullcontext():
+        try:
+            status = spin.foreground(stop)  # type: ignore[misc]
+        finally:
+            stop.set()
+            if waker is not None:
+                waker.trigger()
+            spinner.join(timeout=5.0)
+            _stop(executor)
+            if waker is not None:
+                spin.nodes[0].destroy_guard_condition(waker)
     if errors:
         raise errors[0]
+    if _take_interrupt():   # came after the spinner's last look
+        raise KeyboardInterrupt
     return status
 
 

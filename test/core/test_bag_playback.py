@@ -149,6 +149,24 @@ def test_wait_until_returns_at_once_when_due_and_false_when_stopped():
     assert c.wait_until(T0 + 10 * S, stop) is False and c.played_ns == T0
 
 
+def test_a_wait_across_a_long_gap_ends_soon_after_a_stop_from_another_thread():
+    # A stop event (another thread's, or replay's Ctrl-C) wakes no condition: a wait for a
+    # message 60 s ahead must look at it again within 0.1 s, not sleep out the gap.
+    wall = Wall()
+    stop = threading.Event()
+    sleeps = []
+
+    def wait(condition, seconds):
+        sleeps.append(seconds)
+        wall.t += seconds
+        if wall.t >= 100.5:
+            stop.set()
+    c = PlaybackClock(T0, now=wall, sleep=lambda s: pytest.fail('no sleep expected'), wait=wait)
+    assert c.wait_until(T0, stop) is True
+    assert c.wait_until(T0 + 60 * S, stop) is False and c.played_ns == T0
+    assert max(sleeps) <= 0.1 and 100.5 <= wall.t <= 100.6, (max(sleeps), wall.t)
+
+
 def test_a_paused_wait_runs_the_idle_hook_until_stopped():
     wall = Wall()
     c = clock(wall, paused=True)

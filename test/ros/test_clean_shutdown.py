@@ -6,6 +6,7 @@ with exit status 2 and one line naming the program.
 
 import ast
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -13,21 +14,56 @@ import time
 
 from nav_msgs.msg import Odometry
 import pytest
+from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from kin_ros.bag import BagWriter
+from kin_ros.bag.qos_yaml import qos_to_dict
 
 from conftest import wait_for
 from procs import executable
 
 REPO = Path(__file__).resolve().parents[2]
 GOLDEN = REPO / 'test' / 'data' / 'golden_drive'
+T0 = 1_700_000_000 * 10**9
+
+
+PUBLISHED = re.compile(r'mcap_replay: published (\d+) messages from ')
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_replay_interrupted_while_publishing(spawn, probe, sig):
+    # Ctrl-C never cuts the player in the middle: it ends after the message going out and
+    # says how many it published (at least what the probe received of one topic).
     odoms = probe.collect(Odometry, '/odom')
     proc = spawn([executable('mcap_replay'), GOLDEN, '--loop', '--rate', '2', '--no-progress'])
     assert wait_for(lambda: len(odoms) > 5, timeout=30), spawn.output(proc)
     assert spawn.stop(proc, sig) == 0, spawn.output(proc)
-    assert 'Traceback' not in spawn.output(proc), spawn.output(proc)
+    out = spawn.output(proc)
+    assert 'Traceback' not in out, out
+    published = PUBLISHED.findall(out)
+    assert len(published) == 1 and int(published[0]) >= len(odoms) > 5, (out, len(odoms))
+
+
+def test_replay_interrupted_in_a_long_gap_ends_at_once(spawn, probe, tmp_path):
+    # Two messages 60 s apart: Ctrl-C while the player waits for the second ends it within
+    # seconds, after the one message it published.
+    path = tmp_path / 'gap.mcap'
+    with BagWriter(path) as w:
+        w.add_topic('/gap', 'std_msgs/msg/String', [qos_to_dict(QoSProfile(depth=10))])
+        for i, t_ns in enumerate((T0, T0 + 60 * 10**9)):
+            w.write('/gap', serialize_message(String(data=f'm{i}')), t_ns, t_ns)
+    got = probe.collect(String, '/gap')
+    proc = spawn([executable('mcap_replay'), str(path), '--no-progress',
+                  '--wait-for-subscribers', '1'])
+    assert wait_for(lambda: got, timeout=30), spawn.output(proc)
+    time.sleep(0.5)
+    began = time.monotonic()
+    assert spawn.stop(proc, signal.SIGINT, timeout=20) == 0, spawn.output(proc)
+    assert time.monotonic() - began < 5.0, spawn.output(proc)
+    assert [m.data for m in got] == ['m0']
+    assert PUBLISHED.findall(spawn.output(proc)) == ['1'], spawn.output(proc)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])

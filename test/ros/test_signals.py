@@ -117,3 +117,72 @@ def test_a_teardown_that_never_ends_is_cut_with_every_threads_stack(spawn, probe
     assert status == 1, out
     assert 'Timeout (0:00:01)!' in out and 'in destroy_node' in out, out
     assert time.monotonic() - started < 20, out
+
+
+FOREGROUND = """
+import sys
+import time
+
+from rclpy.node import Node
+
+from kin_ros.nodes import runtime
+
+MODE = sys.argv.pop(1)   # the rest is the command line run() reads
+
+
+def foreground(stop):
+    if MODE == 'wait':
+        print('foreground: waiting', flush=True)
+        began = time.monotonic()
+        woke = stop.wait(60.0)
+        print(f'foreground: woke {woke} after {time.monotonic() - began:.3f} s', flush=True)
+        return 0
+    steps = counted = 0
+    print('foreground: running', flush=True)
+    while not stop.is_set():
+        steps += 1
+        sum(range(20000))   # the work between a publish and its count
+        counted += 1
+    print(f'foreground: ended, {steps} steps, {counted} counted', flush=True)
+    return 0
+
+
+# wake 5 s: the spin thread looks at a pending interrupt only that often, so a prompt end
+# comes from the foreground's own stop.
+sys.exit(runtime.run('fg', None, lambda _options: runtime.Spin(
+    [Node('fg_' + MODE)], wake=5.0, foreground=foreground)))
+"""
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_ends_a_foreground_after_its_step_never_inside_it(spawn, sig):
+    proc = spawn([sys.executable, '-c', FOREGROUND, 'work'], name='fg_work')
+    assert wait_for(lambda: 'foreground: running' in spawn.output(proc)
+                    or proc.poll() is not None, timeout=60), spawn.output(proc)
+    assert proc.poll() is None, \
+        spawn.output(proc)
+    time.sleep(0.3)
+    for _ in range(3):   # as often as a user presses it
+        os.kill(proc.pid, sig)
+        time.sleep(0.01)
+    assert proc.wait(timeout=30) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    ended = [line.split() for line in out.splitlines() if line.startswith('foreground: ended')]
+    assert len(ended) == 1 and ended[0][2] == ended[0][4] and int(ended[0][2]) > 0, out
+    assert 'Traceback' not in out, out
+
+
+def test_ctrl_c_wakes_a_foreground_waiting_on_its_stop(spawn):
+    proc = spawn([sys.executable, '-c', FOREGROUND, 'wait'], name='fg_wait')
+    assert wait_for(lambda: 'foreground: waiting' in spawn.output(proc)
+                    or proc.poll() is not None, timeout=60), spawn.output(proc)
+    assert proc.poll() is None, \
+        spawn.output(proc)
+    time.sleep(0.3)
+    os.kill(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=30) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    woke = [line.split() for line in out.splitlines() if line.startswith('foreground: woke')]
+    # Seen within InterruptibleStop.POLL_S (0.05 s); a plain event would wait for the spin
+    # thread (5 s) and a KeyboardInterrupt would print nothing.
+    assert len(woke) == 1 and woke[0][2] == 'True' and float(woke[0][4]) < 2.5, out

@@ -6,6 +6,7 @@ One long test per process start: each checks several behaviours of the same runn
 from collections import deque
 import math
 import os
+import re
 import signal
 import threading
 import time
@@ -327,6 +328,10 @@ def test_namespace_stamped_accel_limit_noise_and_clock(spawn, probe):
     assert spawn.stop(sim) == 0, spawn.output(sim)
 
 
+STALL_LINE = re.compile(r'step (\d+) ms after the last one \(period 20 ms\): this process was '
+                        r'not scheduled')
+
+
 def test_a_stalled_step_and_a_command_timeout_are_logged(spawn, probe):
     """A process that was not scheduled says so; each cmd_vel timeout is logged once."""
     odoms = probe.collect(Odometry, 'odom')
@@ -351,14 +356,26 @@ def test_a_stalled_step_and_a_command_timeout_are_logged(spawn, probe):
     logged, n = expiries(), len(odoms)
     assert wait_for(lambda: len(odoms) > n + 20, timeout=30)
     assert expiries() == logged, spawn.output(sim)
-    assert 'after the last one' not in spawn.output(sim)
+
+    def stalls() -> list[int]:
+        return [int(ms) for ms in STALL_LINE.findall(spawn.output(sim))]
+    # A loaded host may have stalled it already (one CI run: 325 ms at start): the warning is
+    # throttled to one in 5 s, so the stall below comes 5.5 s after the last one logged.
+    if stalls():
+        count, since = len(stalls()), time.monotonic()
+        deadline = since + 60.0
+        while time.monotonic() - since < 5.5:
+            assert time.monotonic() < deadline, spawn.output(sim)
+            if len(stalls()) != count:
+                count, since = len(stalls()), time.monotonic()
+            time.sleep(0.05)
     # Stop the simulator for 0.6 s (a host that did not schedule it): the next step is late.
-    n = len(odoms)
+    n, before = len(odoms), len(stalls())
     os.kill(sim.pid, signal.SIGSTOP)
     time.sleep(0.6)
     os.kill(sim.pid, signal.SIGCONT)
-    assert wait_for(lambda: 'after the last one (period 20 ms)' in spawn.output(sim),
-                    timeout=30), spawn.output(sim)
+    assert wait_for(lambda: any(ms >= 550 for ms in stalls()[before:]), timeout=30), \
+        spawn.output(sim)
     assert wait_for(lambda: len(odoms) > n + 5, timeout=30)
     assert max(elapsed(a, b) for a, b in zip(odoms[n - 1:], odoms[n:])) > 0.5
     assert expiries() == logged   # the stall is no new expiry: the command had expired already

@@ -33,6 +33,10 @@ __all__ = ['PlaybackClock']
 _COARSE_S = 0.05
 #: How often (s) a paused wait calls its idle hook (the progress bar).
 _IDLE_S = 0.1
+#: The longest sleep (s) of a wait between two looks at its ``stop`` (set from another thread,
+#: or read from a pending Ctrl-C, it wakes no condition): a gap of a minute in a recording
+#: still ends this soon after a stop.
+_STOP_POLL_S = 0.1
 
 
 def _check_rate(rate: float) -> float:
@@ -193,7 +197,7 @@ class PlaybackClock:
                     self.played(log_ns)
                     return True
                 elif left > _COARSE_S:
-                    self._wait(self._cond, left - _COARSE_S / 2)
+                    self._wait(self._cond, min(left - _COARSE_S / 2, _STOP_POLL_S))
                     continue
             if left is None:
                 if idle is not None:
