@@ -259,6 +259,15 @@ def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
             return
 
 
+def _deferred_here():
+    """Defer interrupts if this is the main thread (where Python raises them), else nothing.
+
+    (Deferring from another thread would hold back the main thread's KeyboardInterrupt.)
+    """
+    main = threading.current_thread() is threading.main_thread()
+    return interrupts_deferred() if main else nullcontext()
+
+
 def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
                until: Callable[[], bool] | None = None,
                after_step: Callable[[], object] | None = None, wake: float = WAKE_S) -> bool:
@@ -268,51 +277,53 @@ def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
     when ``until()`` became true. The executor is shut down on return, after its running
     callbacks have finished.
     """
-    executor = _new_executor(threads)
-    for node in nodes:
-        executor.add_node(node)
-    # Callbacks run in this thread if it is the main one: Ctrl-C ends the loop between steps.
-    # (Deferring from another thread would hold back the main thread's KeyboardInterrupt.)
-    main = threading.current_thread() is threading.main_thread()
-    try:
-        with interrupts_deferred() if main else nullcontext():
+    # From the executor's construction (a KeyboardInterrupt inside MultiThreadedExecutor's
+    # __init__ left a half-built one, whose __del__ raised) to its shutdown, Ctrl-C is only
+    # noted; callbacks in this thread are never cut, the loop ends between steps.
+    with _deferred_here():
+        executor = _new_executor(threads)
+        for node in nodes:
+            executor.add_node(node)
+        try:
             _spin_loop(executor, until, after_step, wake)
-        return not executor.context.ok()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return True
-    finally:
-        _stop(executor)
+            return not executor.context.ok()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            return True
+        finally:
+            _stop(executor)
 
 
 def _spin_beside(spin: Spin) -> int | None:
-    """Spin in a thread while ``spin.foreground`` runs in this one; return its status."""
-    executor = _new_executor(spin.threads)
-    for node in spin.nodes:
-        executor.add_node(node)
-    stop = InterruptibleStop()
+    """Spin in a thread while ``spin.foreground`` runs in this one; return its status.
+
+    Ctrl-C never cuts the foreground's work (a publish and its count, a recording's chunk):
+    it sets ``stop``, and the spinner takes it (``KeyboardInterrupt``, raised here after the
+    foreground's end). From the executor's construction to its shutdown interrupts are only
+    noted, so the executor is always stopped (a thread left waiting in rcl aborts the
+    interpreter's exit).
+    """
     errors: list[BaseException] = []
-    # Executor.wake() only rebuilds the wait set; a node's guard condition ends the spinner's
-    # wait of up to ``spin.wake`` s at once when the foreground is done.
-    waker = spin.nodes[0].create_guard_condition(lambda: None) if spin.nodes else None
+    with _deferred_here():
+        executor = _new_executor(spin.threads)
+        for node in spin.nodes:
+            executor.add_node(node)
+        stop = InterruptibleStop()
+        # Executor.wake() only rebuilds the wait set; a node's guard condition ends the
+        # spinner's wait of up to ``spin.wake`` s at once when the foreground is done.
+        waker = spin.nodes[0].create_guard_condition(lambda: None) if spin.nodes else None
 
-    def loop() -> None:
-        try:
-            _spin_loop(executor, spin.until, spin.after_step, spin.wake, stop)
-        except ExternalShutdownException:
-            pass
-        except BaseException as err:  # noqa: BLE001 - re-raised in the main thread
-            errors.append(err)
-        finally:
-            stop.set()
+        def loop() -> None:
+            try:
+                _spin_loop(executor, spin.until, spin.after_step, spin.wake, stop)
+            except ExternalShutdownException:
+                pass
+            except BaseException as err:  # noqa: BLE001 - re-raised in the main thread
+                errors.append(err)
+            finally:
+                stop.set()
 
-    spinner = threading.Thread(target=loop, name='ros_spin', daemon=True)
-    spinner.start()
-    # Ctrl-C never cuts the foreground's work (a publish and its count, a recording's chunk):
-    # it sets ``stop``, and the spinner takes it (KeyboardInterrupt, raised below).
-    # A second Ctrl-C while the spinner ends is only noted, so the executor is always stopped
-    # (a thread left waiting in rcl aborts the interpreter's exit).
-    main = threading.current_thread() is threading.main_thread()
-    with interrupts_deferred() if main else nullcontext():
+        spinner = threading.Thread(target=loop, name='ros_spin', daemon=True)
+        spinner.start()
         try:
             status = spin.foreground(stop)  # type: ignore[misc]
         finally:
@@ -374,31 +385,33 @@ def run(name: str, args: Sequence[str] | None,
         return EXIT_USAGE
     spin: Spin | None = None
     status: int | None = EXIT_OK
-    try:
+    # From start to shutdown Ctrl-C is only noted (Ctrl-C while starting: start, then stop and
+    # on_exit); only the spin loops act on it, at their own points (see the module text).
+    with _deferred_here():
         try:
-            with interrupts_deferred():   # Ctrl-C while starting: start, then stop (on_exit)
+            try:
                 made = start(options)
-        except (ValueError, ParameterException) as err:
+            except (ValueError, ParameterException) as err:
+                print(_one_line(name, err), file=sys.stderr, flush=True)
+                return EXIT_USAGE
+            spin = made if isinstance(made, Spin) else Spin(
+                [made] if isinstance(made, Node) else list(made))
+            status = _spin_and_finish(spin)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            status = EXIT_OK
+        except failures as err:  # noqa: B030 - a tuple of exception classes
             print(_one_line(name, err), file=sys.stderr, flush=True)
-            return EXIT_USAGE
-        spin = made if isinstance(made, Spin) else Spin(
-            [made] if isinstance(made, Node) else list(made))
-        status = _spin_and_finish(spin)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        status = EXIT_OK
-    except failures as err:  # noqa: B030 - a tuple of exception classes
-        print(_one_line(name, err), file=sys.stderr, flush=True)
-        status = EXIT_FAILURE
-    finally:
-        _Interrupts.stopping = True   # a Ctrl-C from here on cannot cut destroy or shutdown
-        if args is None if exiting is None else exiting:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)
-            _bound_teardown()
-        if spin is not None:
-            for node in spin.nodes:
-                node.destroy_node()
-        rclpy.try_shutdown()
+            status = EXIT_FAILURE
+        finally:
+            _Interrupts.stopping = True   # a Ctrl-C from here on cannot cut destroy or shutdown
+            if args is None if exiting is None else exiting:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                _bound_teardown()
+            if spin is not None:
+                for node in spin.nodes:
+                    node.destroy_node()
+            rclpy.try_shutdown()
     return EXIT_OK if status is None else status
 
 

@@ -186,3 +186,51 @@ def test_ctrl_c_wakes_a_foreground_waiting_on_its_stop(spawn):
     # Seen within InterruptibleStop.POLL_S (0.05 s); a plain event would wait for the spin
     # thread (5 s) and a KeyboardInterrupt would print nothing.
     assert len(woke) == 1 and woke[0][2] == 'True' and float(woke[0][4]) < 2.5, out
+
+
+EXECUTOR_INTERRUPTED = """
+import os
+import signal
+import sys
+
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+
+from kin_ros.nodes import runtime
+
+MODE = sys.argv.pop(1)   # the rest is the command line run() reads
+build = MultiThreadedExecutor.__init__
+
+
+def interrupted_init(self, *args, **kwargs):
+    # Ctrl-C the moment the executor is being built (Python runs the handler right here).
+    os.kill(os.getpid(), signal.SIGINT)
+    build(self, *args, **kwargs)
+
+
+MultiThreadedExecutor.__init__ = interrupted_init
+
+
+def start(_options):
+    node = Node('interrupted_' + MODE)
+    print('started', flush=True)
+    if MODE == 'beside':
+        return runtime.Spin([node], foreground=lambda stop: print('foreground', stop.wait(30.0),
+                                                                  flush=True))
+    return runtime.Spin([node], on_exit=lambda ending: print('on_exit', ending.interrupted,
+                                                             flush=True))
+
+
+sys.exit(runtime.run('interrupted', None, start))
+"""
+
+
+@pytest.mark.parametrize('mode', ['spin', 'beside'])
+def test_ctrl_c_while_the_executor_is_built_ends_cleanly(spawn, mode):
+    # One CI run: the second SIGINT of a double Ctrl-C landed in MultiThreadedExecutor's
+    # __init__ (between start and the spin loop); the half-built executor's __del__ raised.
+    proc = spawn([sys.executable, '-c', EXECUTOR_INTERRUPTED, mode], name=f'interrupted_{mode}')
+    assert proc.wait(timeout=60) == 0, spawn.output(proc)
+    out = spawn.output(proc)
+    assert 'Traceback' not in out and 'Exception ignored' not in out, out
+    assert ('foreground True' if mode == 'beside' else 'on_exit True') in out, out
