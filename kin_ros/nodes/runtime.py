@@ -46,7 +46,6 @@ otherwise what ``Spin.foreground`` or ``Spin.on_exit`` returns.
 
 from __future__ import annotations
 
-from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 import faulthandler
 import os
@@ -54,8 +53,7 @@ import signal
 import sys
 import tempfile
 import threading
-import time
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -76,6 +74,16 @@ from kin_ros.arguments import (
     UsageError,
     split_ros_args,
 )
+from kin_ros.nodes.interrupts import (
+    InterruptibleStop,
+    deferred_here,
+    handle_signal,
+    interrupt_pending,
+    interrupts_deferred,
+    mark_stopping,
+    take_interrupt,
+)
+from kin_ros.nodes.interrupts import reset as reset_interrupts
 from kin_ros.ros.rclpy_internals import RCLError, UnknownROSArgsError, stop_executor_threads
 
 __all__ = ['EXIT_OK', 'EXIT_FAILURE', 'EXIT_USAGE', 'ArgumentParser', 'Ending',
@@ -125,78 +133,6 @@ class Spin:
     wake: float = WAKE_S
 
 
-class _Interrupts:
-    """Ctrl-C and SIGTERM: raised at once, or only noted while ``deferred`` is above 0."""
-
-    deferred = 0
-    pending = False
-    #: The program is stopping: every later interrupt is only noted (until ``init_ros``).
-    stopping = False
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    if _Interrupts.deferred or _Interrupts.stopping:
-        _Interrupts.pending = True
-        return
-    _Interrupts.stopping = True
-    raise KeyboardInterrupt
-
-
-@contextmanager
-def interrupts_deferred() -> Iterator[None]:
-    """Note Ctrl-C and SIGTERM inside instead of raising them (``interrupt_pending()``).
-
-    Leaving does not raise: the caller checks ``interrupt_pending()`` at a point where
-    stopping is safe. Nested uses are fine.
-    """
-    _Interrupts.deferred += 1
-    try:
-        yield
-    finally:
-        _Interrupts.deferred -= 1
-
-
-def interrupt_pending() -> bool:
-    """Return True once Ctrl-C or SIGTERM arrived while interrupts were deferred."""
-    return _Interrupts.pending
-
-
-class InterruptibleStop(threading.Event):
-    """A stop event that also reads as set once Ctrl-C or SIGTERM is pending.
-
-    The signal handler cannot set an event itself (it runs in the main thread, which may hold
-    the event's lock), so ``is_set`` asks ``interrupt_pending()`` and ``wait`` looks again every
-    ``POLL_S`` (s): an interrupt is seen within that, while a wait without one still lasts its
-    whole timeout.
-    """
-
-    POLL_S = 0.05
-
-    def is_set(self) -> bool:
-        return super().is_set() or interrupt_pending()
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Wait up to ``timeout`` s (None: for ever) for the stop; whether it came."""
-        end = None if timeout is None else time.monotonic() + timeout
-        while not self.is_set():
-            left = self.POLL_S if end is None else end - time.monotonic()
-            if left <= 0.0:
-                return False
-            super().wait(min(left, self.POLL_S))
-        return True
-
-
-def _take_interrupt() -> bool:
-    """Return ``interrupt_pending()`` and forget the interrupt: it is being acted on.
-
-    From then on interrupts are only noted (the program is stopping).
-    """
-    pending, _Interrupts.pending = _Interrupts.pending, False
-    if pending:
-        _Interrupts.stopping = True
-    return pending
-
-
 def init_ros(args: Sequence[str] | None = None) -> None:
     """Initialise rclpy (``args``: a full argv) with SIGINT and SIGTERM raising Ctrl-C.
 
@@ -205,9 +141,9 @@ def init_ros(args: Sequence[str] | None = None) -> None:
     """
     rclpy.init(args=None if args is None else list(args),
                signal_handler_options=SignalHandlerOptions.NO)
-    _Interrupts.stopping = False
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    reset_interrupts()
+    signal.signal(signal.SIGINT, handle_signal)
+    signal.signal(signal.SIGTERM, handle_signal)
 
 
 def _init_quietly(argv: list[str]) -> None:
@@ -253,19 +189,10 @@ def _spin_loop(executor: Executor, until: Callable[[], bool] | None,
         executor.spin_once(timeout_sec=wake)
         if after_step is not None:
             after_step()
-        if _take_interrupt():
+        if take_interrupt():
             raise KeyboardInterrupt
         if until is not None and until():
             return
-
-
-def _deferred_here():
-    """Defer interrupts if this is the main thread (where Python raises them), else nothing.
-
-    (Deferring from another thread would hold back the main thread's KeyboardInterrupt.)
-    """
-    main = threading.current_thread() is threading.main_thread()
-    return interrupts_deferred() if main else nullcontext()
 
 
 def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
@@ -280,7 +207,7 @@ def spin_nodes(nodes: Sequence[Node], threads: int = 2, *,
     # From the executor's construction (a KeyboardInterrupt inside MultiThreadedExecutor's
     # __init__ left a half-built one, whose __del__ raised) to its shutdown, Ctrl-C is only
     # noted; callbacks in this thread are never cut, the loop ends between steps.
-    with _deferred_here():
+    with deferred_here():
         executor = _new_executor(threads)
         for node in nodes:
             executor.add_node(node)
@@ -303,7 +230,7 @@ def _spin_beside(spin: Spin) -> int | None:
     interpreter's exit).
     """
     errors: list[BaseException] = []
-    with _deferred_here():
+    with deferred_here():
         executor = _new_executor(spin.threads)
         for node in spin.nodes:
             executor.add_node(node)
@@ -336,7 +263,7 @@ def _spin_beside(spin: Spin) -> int | None:
                 spin.nodes[0].destroy_guard_condition(waker)
     if errors:
         raise errors[0]
-    if _take_interrupt():   # came after the spinner's last look
+    if take_interrupt():   # came after the spinner's last look
         raise KeyboardInterrupt
     return status
 
@@ -387,7 +314,7 @@ def run(name: str, args: Sequence[str] | None,
     status: int | None = EXIT_OK
     # From start to shutdown Ctrl-C is only noted (Ctrl-C while starting: start, then stop and
     # on_exit); only the spin loops act on it, at their own points (see the module text).
-    with _deferred_here():
+    with deferred_here():
         try:
             try:
                 made = start(options)
@@ -403,7 +330,7 @@ def run(name: str, args: Sequence[str] | None,
             print(_one_line(name, err), file=sys.stderr, flush=True)
             status = EXIT_FAILURE
         finally:
-            _Interrupts.stopping = True   # a Ctrl-C from here on cannot cut destroy or shutdown
+            mark_stopping()   # a Ctrl-C from here on cannot cut destroy or shutdown
             if args is None if exiting is None else exiting:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -428,7 +355,7 @@ def _spin_and_finish(spin: Spin) -> int | None:
     status: int | None = None
     ending = Ending(interrupted=True)
     try:
-        if _take_interrupt():   # Ctrl-C or SIGTERM came while the nodes were being built
+        if take_interrupt():   # Ctrl-C or SIGTERM came while the nodes were being built
             pass
         elif spin.foreground is not None:
             status = _spin_beside(spin)
@@ -441,11 +368,11 @@ def _spin_and_finish(spin: Spin) -> int | None:
         ending = Ending(interrupted=True)
     except spin.catch as err:  # noqa: B030 - a tuple of exception classes
         ending = Ending(interrupted=False, error=err)
-    _Interrupts.stopping = True   # spinning is over: nothing may cut on_exit short
+    mark_stopping()   # spinning is over: nothing may cut on_exit short
     if spin.on_exit is not None:
         with interrupts_deferred():   # a second Ctrl-C does not cut the finishing short
             result = spin.on_exit(ending)
-        _take_interrupt()   # ... and is not left over for a later spin in this process
+        take_interrupt()   # ... and is not left over for a later spin in this process
         if result is not None:
             status = result
     return status
