@@ -154,14 +154,19 @@ sys.exit(runtime.run('fg', None, lambda _options: runtime.Spin(
 """
 
 
+def start_foreground(spawn, mode: str, ready: str) -> subprocess.Popen:
+    """Start FOREGROUND in ``mode``; return once it printed ``ready`` (and 0.3 s on)."""
+    proc = spawn([sys.executable, '-c', FOREGROUND, mode], name=f'fg_{mode}')
+    assert wait_for(lambda: ready in spawn.output(proc) or proc.poll() is not None,
+                    timeout=60), spawn.output(proc)
+    assert proc.poll() is None, spawn.output(proc)
+    time.sleep(0.3)
+    return proc
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_ends_a_foreground_after_its_step_never_inside_it(spawn, sig):
-    proc = spawn([sys.executable, '-c', FOREGROUND, 'work'], name='fg_work')
-    assert wait_for(lambda: 'foreground: running' in spawn.output(proc)
-                    or proc.poll() is not None, timeout=60), spawn.output(proc)
-    assert proc.poll() is None, \
-        spawn.output(proc)
-    time.sleep(0.3)
+    proc = start_foreground(spawn, 'work', 'foreground: running')
     for _ in range(3):   # as often as a user presses it
         os.kill(proc.pid, sig)
         time.sleep(0.01)
@@ -173,12 +178,7 @@ def test_ctrl_c_ends_a_foreground_after_its_step_never_inside_it(spawn, sig):
 
 
 def test_ctrl_c_wakes_a_foreground_waiting_on_its_stop(spawn):
-    proc = spawn([sys.executable, '-c', FOREGROUND, 'wait'], name='fg_wait')
-    assert wait_for(lambda: 'foreground: waiting' in spawn.output(proc)
-                    or proc.poll() is not None, timeout=60), spawn.output(proc)
-    assert proc.poll() is None, \
-        spawn.output(proc)
-    time.sleep(0.3)
+    proc = start_foreground(spawn, 'wait', 'foreground: waiting')
     os.kill(proc.pid, signal.SIGINT)
     assert proc.wait(timeout=30) == 0, spawn.output(proc)
     out = spawn.output(proc)
