@@ -23,6 +23,8 @@ import rclpy  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from kin_ros.ros.rclpy_internals import stop_executor_threads  # noqa: E402
+
 from procs import executable, stop_process  # noqa: E402, F401 - for the tests here
 import seen  # noqa: E402
 
@@ -112,6 +114,7 @@ class Probe:
                          else MultiThreadedExecutor(num_threads=2, context=self.context))
         self.executor.add_node(self.node)
         self.died: str | None = None
+        self._closing = threading.Event()
         seen.watch(f'probe {name}', self.report)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         if start:
@@ -119,7 +122,8 @@ class Probe:
 
     def _spin(self):
         try:
-            self.executor.spin()
+            while self.context.ok() and not self._closing.is_set():
+                self.executor.spin_once(timeout_sec=0.1)
         except Exception:  # noqa: BLE001 - kept for the report; normal while shutting down
             if self.context.ok():
                 self.died = traceback.format_exc()
@@ -176,11 +180,19 @@ class Probe:
         return received
 
     def close(self):
+        """End the spin loop, let running callbacks finish, then destroy (as runtime does).
+
+        (``Executor.shutdown`` destroys its guard condition at once; a callback still queued
+        in the thread pool then ran on a destroyed node, and its task printed "The following
+        exception was never retrieved" at exit.)
+        """
+        self._closing.set()
+        if self.thread.ident is not None:
+            self.thread.join(timeout=5.0)
+        stop_executor_threads(self.executor)
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        if self.thread.ident is not None:
-            self.thread.join(timeout=5.0)
 
 
 @pytest.fixture
