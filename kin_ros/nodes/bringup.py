@@ -75,12 +75,7 @@ from kin_ros.nodes.bringup_config import (
 )
 from kin_ros.nodes.diff_drive_sim import DiffDriveSim
 from kin_ros.nodes.drive_pattern import DrivePattern
-from kin_ros.nodes.runtime import (
-    ArgumentParser,
-    Spin,
-    UsageError,
-    run,
-)
+from kin_ros.nodes.runtime import ArgumentParser, Spin, UsageError, run
 
 __all__ = ['BringupConfig', 'FleetEntry', 'NodeEntry', 'NODE_TYPES', 'RobotEntry', 'create_fleet',
            'create_nodes', 'load_config', 'main', 'shard_config']
