@@ -368,10 +368,9 @@ def _spin_and_finish(spin: Spin) -> int | None:
         ending = Ending(interrupted=True)
     except spin.catch as err:  # noqa: B030 - a tuple of exception classes
         ending = Ending(interrupted=False, error=err)
-    mark_stopping()   # spinning is over: nothing may cut on_exit short
+    mark_stopping()   # spinning is over: a second Ctrl-C is only noted, on_exit runs whole
     if spin.on_exit is not None:
-        with interrupts_deferred():   # a second Ctrl-C does not cut the finishing short
-            result = spin.on_exit(ending)
+        result = spin.on_exit(ending)
         take_interrupt()   # ... and is not left over for a later spin in this process
         if result is not None:
             status = result
